@@ -1,0 +1,395 @@
+"""Typed parameter sets, and loading them from YAML files that may override any entry.
+
+Every parameter of the stack is a field of a frozen dataclass here, with the default
+Navigator-like vehicle (docs/architecture.md, "Default vehicle"). A YAML file mirrors the
+nesting of :class:`NavigatorConfig`; it may leave out anything (defaults apply) but every
+key it names must exist: an unknown key is an error that names the file, the line and the
+nearest known key. Degrees appear only in names ending in ``_deg``.
+
+PyYAML is imported inside :func:`load_config` only, so that the pure core (fusion,
+planning, control), which imports these dataclasses, never imports it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import types
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    import yaml
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration file or value that cannot be used; the message says where and why."""
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleParams:
+    """Geometry and drive limits of the differentially steered, 3-wheeled vehicle."""
+
+    wheel_diameter: float = 0.660  # 26 in drive wheels (paper, section 2)
+    max_wheel_rpm: float = 75.0  # gearmotor rating (paper, section 2)
+    max_wheel_accel: float = 6.0  # [rad/s^2] at the wheel; assumed, ~2 m/s^2 at the rim
+    track: float = 0.80  # wheel separation, assumed
+    length: float = 1.35  # footprint, assumed
+    width: float = 0.95  # footprint, outside of the wheels, assumed
+    axle_to_front: float = 0.35  # the axle sits this far behind the front edge
+    caster_offset: float = 1.00  # caster behind the axle
+
+    @property
+    def wheel_radius(self) -> float:
+        """Drive-wheel radius [m]."""
+        return 0.5 * self.wheel_diameter
+
+    @property
+    def max_wheel_speed(self) -> float:
+        """Top wheel angular speed [rad/s]."""
+        return self.max_wheel_rpm * 2.0 * math.pi / 60.0
+
+    @property
+    def max_speed(self) -> float:
+        """Top forward speed [m/s]: 2.59 m/s (5.8 mph) for the default vehicle."""
+        return self.max_wheel_speed * self.wheel_radius
+
+
+@dataclass(frozen=True, slots=True)
+class LaserMount:
+    """Where the laser sits in ``base_link`` (``laser2base``): position [m] and yaw [rad]."""
+
+    x: float = 0.35
+    y: float = 0.0
+    z: float = 0.40
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class VfhParams:
+    """The polar histogram (paper, section 3.5).
+
+    Sector k is centred at ``first_sector_deg + k * sector_step_deg`` and covers
+    ``sector_width_deg`` around its centre; a width above the step makes sectors overlap.
+    POD follows eq. 1 with a = 1 and b = 1 / look_ahead (see :mod:`navigator.fusion.vfh`).
+    """
+
+    sector_count: int = 91
+    sector_step_deg: float = 2.0
+    sector_width_deg: float = 2.0
+    first_sector_deg: float = -90.0
+    look_ahead: float = 5.0  # POD reaches 0 here (paper, section 3.2)
+    pod_scale: float = 1.0  # k of eq. 1
+
+
+@dataclass(frozen=True, slots=True)
+class PassabilityParams:
+    """Passability (eq. 2) and the alleyway filters (paper, section 4.2)."""
+
+    threshold_margin: float = 0.10  # the threshold obstacle lies this far outside the wheels
+    side_clearance: float = 0.10  # clearance wanted on each side when passing through an alley
+    edge_jump: float = 0.10  # a passability step above this between sectors is an obstacle edge
+    opening_lut_size: int = 256  # entries of the required-opening look-up table over [0, 1]
+    corner_half_width: int = 3  # sectors on each side used by the corner-rounding filter
+    edge_scale: float = 0.6  # orientation scaling at +-90 deg (1 at straight ahead, linear)
+
+
+@dataclass(frozen=True, slots=True)
+class SteeringParams:
+    """Steering selection (paper, section 4.3)."""
+
+    jump_limit: float = 0.12  # a passability step above this between sectors is a boundary
+    drift_limit: float = 0.20  # so is a change of more than this from the alley's start
+    free_passability: float = 0.02  # sectors at or below this are blocked, never part of an alley
+    turn_gain: float = 1.2  # [1/s] turning rate per radian of alley-centroid bearing
+    max_turn_rate: float = 1.5  # [rad/s]
+    max_speed: float = VehicleParams().max_speed  # [m/s] at passability 1 (capped at the vehicle's)
+    min_speed: float = 0.0  # [m/s] speed as the mean passability approaches 0
+
+
+@dataclass(frozen=True, slots=True)
+class PidParams:
+    """Wheel-speed PID of the motor controller (see :mod:`navigator.control.pid`)."""
+
+    kp: float = 8.0  # [V per rad/s]
+    ki: float = 40.0  # [V per rad]
+    kd: float = 0.0  # [V per rad/s^2]
+    output_min: float = -24.0  # [V] the 24 V motor supply
+    output_max: float = 24.0
+    period: float = 0.01  # [s] the controller runs at 100 Hz
+
+
+@dataclass(frozen=True, slots=True)
+class OdometryParams:
+    """Dead reckoning from the wheel encoders (paper, section 3.3)."""
+
+    ticks_per_rev: int = 4096  # encoder counts per wheel revolution (after gearing)
+    left_wheel_diameter: float = 0.660
+    right_wheel_diameter: float = 0.660
+    track: float = 0.80
+
+
+@dataclass(frozen=True, slots=True)
+class NavigatorConfig:
+    """Every parameter of the stack, one section per concern."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    laser: LaserMount = field(default_factory=LaserMount)
+    vfh: VfhParams = field(default_factory=VfhParams)
+    passability: PassabilityParams = field(default_factory=PassabilityParams)
+    steering: SteeringParams = field(default_factory=SteeringParams)
+    pid: PidParams = field(default_factory=PidParams)
+    odometry: OdometryParams = field(default_factory=OdometryParams)
+
+
+# --- loading ---------------------------------------------------------------------------
+
+
+def load_config(path: Path) -> NavigatorConfig:
+    """Read a YAML file of overrides onto the defaults.
+
+    Raises:
+        ConfigError: the file is missing, is not YAML, names an unknown key, or gives a
+            value of the wrong type; the message names the file and the line.
+    """
+    import yaml  # noqa: PLC0415 -- kept out of the pure core's import graph (module docstring)
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        msg = f"{path}: cannot read config: {error.strerror or error}"
+        raise ConfigError(msg) from error
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as error:
+        msg = f"{path}: not valid YAML: {error}"
+        raise ConfigError(msg) from error
+    if node is None:
+        return NavigatorConfig()
+    return _build_from_node(NavigatorConfig, node, path, "")
+
+
+def _build_from_node(cls: type[T], node: yaml.Node, path: Path, prefix: str) -> T:
+    import yaml  # noqa: PLC0415 -- see load_config
+
+    line = node.start_mark.line + 1
+    section = prefix.rstrip(".") or "top level"
+    if not isinstance(node, yaml.MappingNode):
+        msg = f"{path}:{line}: {section} must be a mapping of keys to values"
+        raise ConfigError(msg)
+    hints = typing.get_type_hints(cls)
+    known = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    values: dict[str, Any] = {}
+    constructor = yaml.SafeLoader("")
+    for key_node, value_node in node.value:
+        key = str(key_node.value)
+        key_line = key_node.start_mark.line + 1
+        if key not in known:
+            nearest = difflib.get_close_matches(key, list(known), n=1)
+            hint = f" (did you mean '{nearest[0]}'?)" if nearest else ""
+            msg = f"{path}:{key_line}: unknown key '{prefix}{key}' in {section}{hint}"
+            raise ConfigError(msg)
+        if key in values:
+            msg = f"{path}:{key_line}: key '{prefix}{key}' given twice"
+            raise ConfigError(msg)
+        wanted = hints[key]
+        if dataclasses.is_dataclass(wanted):
+            values[key] = _build_from_node(wanted, value_node, path, f"{prefix}{key}.")  # type: ignore[arg-type]
+            continue
+        raw = constructor.construct_object(value_node, deep=True)
+        values[key] = _coerce(raw, wanted, f"{path}:{key_line}: '{prefix}{key}'")
+    return cls(**values)
+
+
+def _coerce_float(raw: object, where: str) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, int | float):
+        msg = f"{where} must be a number, got {raw!r}"
+        raise ConfigError(msg)
+    if not math.isfinite(raw):
+        msg = f"{where} must be finite, got {raw!r}"
+        raise ConfigError(msg)
+    return float(raw)
+
+
+def _coerce_int(raw: object, where: str) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int):
+        msg = f"{where} must be a whole number, got {raw!r}"
+        raise ConfigError(msg)
+    return raw
+
+
+def _coerce_bool(raw: object, where: str) -> bool:
+    if not isinstance(raw, bool):
+        msg = f"{where} must be true or false, got {raw!r}"
+        raise ConfigError(msg)
+    return raw
+
+
+def _coerce_str(raw: object, where: str) -> str:
+    if not isinstance(raw, str):
+        msg = f"{where} must be a string, got {raw!r}"
+        raise ConfigError(msg)
+    return raw
+
+
+_SCALARS: dict[object, Callable[[object, str], object]] = {
+    float: _coerce_float,
+    int: _coerce_int,
+    bool: _coerce_bool,
+    str: _coerce_str,
+}
+
+
+def _coerce(raw: object, wanted: object, where: str) -> object:
+    origin = typing.get_origin(wanted)
+    if origin is types.UnionType or origin is typing.Union:
+        options = typing.get_args(wanted)
+        if raw is None and type(None) in options:
+            return None
+        wanted = next(o for o in options if o is not type(None))
+        origin = typing.get_origin(wanted)
+    scalar = _SCALARS.get(wanted)
+    if scalar is not None:
+        return scalar(raw, where)
+    if origin is tuple:
+        if not isinstance(raw, list):
+            msg = f"{where} must be a list, got {raw!r}"
+            raise ConfigError(msg)
+        item_type = typing.get_args(wanted)[0]
+        return tuple(_coerce(item, item_type, f"{where}[{i}]") for i, item in enumerate(raw))
+    msg = f"{where}: unsupported parameter type {wanted!r}"
+    raise ConfigError(msg)
+
+
+# --- cameras, vision and the evidence grid (paper, sections 3.1 and 3.4) -----------------
+# Not yet fields of NavigatorConfig: the integration adds `cameras: CameraRigParams`,
+# `vision: VisionParams` and `grid: GridParams`.
+
+
+@dataclass(frozen=True, slots=True)
+class CameraMount:
+    """``camera2base`` of a camera's body frame (REP-103: x forward, y left, z up).
+
+    Position [m] in ``base_link`` (whose z = 0 is the ground plane) and roll, pitch, yaw
+    [deg] applied as in URDF (about the fixed x, then y, then z axes); a positive pitch
+    turns the nose down. The optical frame (z forward, x right, y down) is the body frame
+    turned by the standard ROS rotation; see :mod:`navigator.geometry.camera`.
+    """
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 1.80  # on the mast (paper, figure 2); assumed height
+    roll_deg: float = 0.0
+    pitch_deg: float = 40.0  # nose down: the image spans ~0.85 m to ~6 m ahead at 1.8 m
+    yaw_deg: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class CameraParams:
+    """One camera: its intrinsics (pinhole, optional plumb-bob distortion) and mounting.
+
+    When ``calibration_file`` names a ROS ``camera_info`` YAML file, its image size, camera
+    matrix and distortion replace ``width`` .. ``distortion`` (a relative path is taken
+    relative to the directory given to the loader, usually the config file's). Pixel
+    centres are at integer coordinates (OpenCV): the centre of a 640 x 480 image is
+    (319.5, 239.5).
+    """
+
+    camera_id: str = "camera"
+    enabled: bool = True
+    calibration_file: str = ""
+    width: int = 640
+    height: int = 480
+    fx: float = 554.2563  # 60 deg horizontal field of view: 320 / tan(30 deg)
+    fy: float = 554.2563  # square pixels: 46.8 deg vertical field of view
+    cx: float = 319.5
+    cy: float = 239.5
+    distortion: tuple[float, ...] = ()  # plumb_bob k1, k2, p1, p2, k3 (empty: none)
+    mount: CameraMount = field(default_factory=CameraMount)
+
+
+def _default_left_camera() -> CameraParams:
+    return CameraParams(camera_id="left", mount=CameraMount(y=0.15, yaw_deg=20.0))
+
+
+def _default_right_camera() -> CameraParams:
+    return CameraParams(camera_id="right", mount=CameraMount(y=-0.15, yaw_deg=-20.0))
+
+
+@dataclass(frozen=True, slots=True)
+class CameraRigParams:
+    """The two cameras on the mast, yawed apart so that their ground views overlap ahead."""
+
+    left: CameraParams = field(default_factory=_default_left_camera)
+    right: CameraParams = field(default_factory=_default_right_camera)
+
+
+@dataclass(frozen=True, slots=True)
+class GridParams:
+    """Extent and resolution of the evidence grid in ``base_link`` (paper, section 3.4).
+
+    The default covers the 5 m look-ahead ahead of the laser (x = 0.35 m) and 5.04 m to each
+    side: 90 x 168 cells of 6 cm. Extents must be whole multiples of ``cell_size``.
+    """
+
+    cell_size: float = 0.06  # "approximately 6 cm square" (paper, section 3.4)
+    x_min: float = 0.0
+    x_max: float = 5.40
+    half_width: float = 5.04
+    min_coverage: float = 0.5  # a cell counts as seen when at least this fraction of it is
+
+
+@dataclass(frozen=True, slots=True)
+class VisionParams:
+    """Segmentation, ground projection and despeckling of the camera images (section 3.1).
+
+    Hue angles are in degrees (0..360); saturation and value are 0..255 (OpenCV's 8-bit HSV,
+    whose hue is degrees / 2). "Spread" is a robust standard deviation (IQR / 1.349) of the
+    frame's grass pixels. See :mod:`navigator.perception.vision` and docs/vision.md.
+    """
+
+    downsample: int = 2  # segment at 1/2 resolution (320 x 240): >= 2 pixels across a line at 5 m
+    subcells: int = 3  # warp to ground at cell_size / 3, then area-average: evidence in ninths
+    threads: int = 1  # worker threads for the per-camera stages (docs/vision.md, timings)
+    # a frame is unusable (no evidence, its ground unknown) when this fraction of its pixels
+    # is black (every channel below dark_value) or blown out (every channel >= saturated_value)
+    dark_value: int = 25
+    saturated_value: int = 250
+    max_unusable_fraction: float = 0.9
+    # the grass model: pixels inside this prior box are the candidates; their medians and
+    # spreads are what grass looks like in this frame
+    grass_hue_min_deg: float = 50.0
+    grass_hue_max_deg: float = 170.0
+    grass_min_saturation: int = 20
+    grass_min_value: int = 30
+    min_grass_fraction: float = 0.05  # fewer candidates than this: the prior box stands in
+    sample_step: int = 4  # the model is estimated from every 4th pixel of every 4th row
+    # hue test: a hue this far from the grass hue is not grass ...
+    grass_hue_sigmas: float = 3.0
+    grass_hue_margin_deg: float = 8.0
+    # ... where hue means something: saturated enough, and not much darker than the grass
+    # (shadows are darker grass of a bluer hue)
+    hue_min_saturation: int = 50
+    hue_min_value: int = 60
+    shadow_sigmas: float = 2.5
+    # bright-white test (paint, white stripes): saturation below the grass by this many
+    # spreads and value above it by this many, each clamped to fixed bounds
+    white_saturation_sigmas: float = 2.5
+    white_saturation_floor: float = 15.0
+    white_saturation_ceiling: float = 60.0
+    white_value_sigmas: float = 0.5
+    white_value_floor: float = 120.0
+    white_value_ceiling: float = 210.0
+    # orange test (construction barrels), independent of the grass model
+    orange_hue_min_deg: float = 0.0
+    orange_hue_max_deg: float = 45.0
+    orange_min_saturation: int = 110
+    orange_min_value: int = 90
+    # despeckling: 8-connected blobs of evidence with less marked ground area are removed
+    min_blob_area: float = 0.004  # [m^2], e.g. a 6 x 6 cm glare spot

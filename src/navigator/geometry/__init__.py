@@ -1,0 +1,39 @@
+"""Frames, the pinhole camera model and the ground-plane mappings (paper, section 3.1)."""
+
+from navigator.geometry.camera import (
+    CalibrationError,
+    Intrinsics,
+    PinholeCamera,
+    camera_from_params,
+    load_camera_info,
+    rig_from_params,
+)
+from navigator.geometry.frames import (
+    OPTICAL2BODY_ROTATION,
+    RigidTransform,
+    rotation_from_rpy,
+    rpy_from_rotation,
+)
+from navigator.geometry.grid import (
+    GridConfigError,
+    base_from_grid_pixel,
+    grid_from_params,
+    grid_pixel_from_base,
+)
+
+__all__ = [
+    "OPTICAL2BODY_ROTATION",
+    "CalibrationError",
+    "GridConfigError",
+    "Intrinsics",
+    "PinholeCamera",
+    "RigidTransform",
+    "base_from_grid_pixel",
+    "camera_from_params",
+    "grid_from_params",
+    "grid_pixel_from_base",
+    "load_camera_info",
+    "rig_from_params",
+    "rotation_from_rpy",
+    "rpy_from_rotation",
+]

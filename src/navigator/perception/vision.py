@@ -1,0 +1,708 @@
+"""Camera images to the evidence grid (paper, sections 3.1 and 3.4).
+
+One cycle, per camera (the cameras run in parallel on a thread pool when asked; OpenCV
+releases the GIL inside its calls):
+
+1. **segment** the BGR frame into a mask of "line or obstacle" (:func:`segment`). The frame
+   is first area-averaged down by ``VisionParams.downsample`` and converted to HSV. A model of
+   the grass is estimated from the frame itself: the pixels inside a broad green prior are
+   the candidates, and the median and robust spread (IQR / 1.349) of their hue, saturation
+   and value define what grass looks like *in this frame*. A pixel is marked when it is
+
+   - of a hue far from the grass hue (beyond ``grass_hue_sigmas`` spreads plus a margin),
+     where hue means something (saturated enough, and not in shadow: shadows are darker
+     grass, so pixels much darker than the grass are not hue-tested), or
+   - bright white: less saturated and brighter than the grass by the frame's own spreads,
+     within fixed bounds (paint, white barrel stripes), or
+   - orange (construction barrels), a fixed test that does not depend on the grass model.
+
+   The three tests are per-channel look-up tables whose bits are ANDed across the channels,
+   so a frame costs one colour conversion, three table look-ups and two ANDs.
+   A frame that is mostly black or blown out gives *no usable evidence* (its status says
+   so) and its ground counts as unknown, never as free.
+2. **to ground**: each mask is remapped straight into the grid's sub-cell pixels (cell size
+   / ``subcells``) through a map precomputed from the camera model (the image-from-ground
+   homography plus the lens distortion); only the camera's footprint (a bounding box) is
+   computed. Ground points behind a camera or outside its image map to nothing.
+
+Then, for the composite of all cameras:
+
+3. **composite**: per sub-cell maximum over the cameras (overlaps count once).
+4. **decimate** to the 6 cm cells by area averaging: a cell's evidence is exactly the fraction
+   of its sub-cells marked, i.e. of its ground area seen as line or obstacle. The coverage of
+   the cameras that delivered usable frames is decimated the same way; cells with at least
+   ``GridParams.min_coverage`` coverage are *seen*, the rest UNKNOWN.
+5. **despeckle**: connected blobs of evidence (8-connected cells) whose marked ground area,
+   the sum of evidence x cell area, is below ``VisionParams.min_blob_area`` are removed. The
+   paper removes "spurious bright pixels due to noise or glare" from the composite before
+   decimating; measuring the blob area on the cells gives the same size criterion at 1/9 of
+   the pixels (docs/vision.md).
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from navigator.config import CameraRigParams, GridParams, VisionParams
+from navigator.geometry.camera import PinholeCamera, rig_from_params
+from navigator.geometry.grid import base_from_grid_pixel, grid_from_params
+from navigator.types import (
+    BoolArray,
+    CameraFrame,
+    EvidenceGrid,
+    Float32Array,
+    FloatArray,
+    GridGeometry,
+    UInt8Array,
+)
+
+Int16Array = npt.NDArray[np.int16]
+
+_HUE_TEST, _WHITE_TEST, _ORANGE_TEST = 1, 2, 4
+_MAX_SUBCELLS = 8  # subcells**2 distinct levels must survive 8-bit area averaging
+_OUTSIDE = -16.0  # a remap coordinate outside every image: nothing is sampled there
+
+
+class FrameError(ValueError):
+    """A camera frame the pipeline cannot take: wrong size, type or camera id."""
+
+
+class CameraStatus(enum.StrEnum):
+    """What a camera contributed to one cycle."""
+
+    OK = "ok"
+    MISSING = "missing"  # no frame arrived for this camera
+    DARK = "dark"  # (nearly) all black: no usable evidence
+    SATURATED = "saturated"  # (nearly) all blown out: no usable evidence
+
+
+@dataclass(frozen=True, slots=True)
+class GrassModel:
+    """The grass colour of one frame: medians and robust spreads of hue [deg], S and V [0-255].
+
+    ``from_prior`` is set when too few pixels looked like grass to estimate it, and the
+    prior (the middle of the candidate box) stood in.
+    """
+
+    hue_deg: float
+    hue_spread_deg: float
+    saturation: float
+    saturation_spread: float
+    value: float
+    value_spread: float
+    candidate_fraction: float
+    from_prior: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Segmentation:
+    """The "line or obstacle" mask of one frame (0 or 255, at the segmentation resolution).
+
+    ``mask`` is None when the frame gave no usable evidence (see ``status``).
+    """
+
+    status: CameraStatus
+    mask: UInt8Array | None
+    grass: GrassModel | None
+    marked_fraction: float = 0.0
+
+    @property
+    def usable(self) -> bool:
+        """Whether the frame gave evidence."""
+        return self.mask is not None
+
+
+@dataclass(frozen=True, slots=True)
+class CameraReport:
+    """One camera's part in a cycle: its status, grass model and marked fraction."""
+
+    camera_id: str
+    status: CameraStatus
+    grass: GrassModel | None
+    marked_fraction: float
+
+    @property
+    def usable(self) -> bool:
+        """Whether this camera's ground was observed in this cycle."""
+        return self.status is CameraStatus.OK
+
+
+@dataclass(frozen=True, slots=True)
+class VisionResult:
+    """The evidence grid of one cycle and what each camera contributed.
+
+    ``grid.seen`` holds the cells observed by the usable cameras; everything else is
+    UNKNOWN (a missing, dark or saturated camera's ground included), never free.
+    ``masks`` holds the per-camera segmentation masks when asked for (figures, debugging).
+    """
+
+    grid: EvidenceGrid
+    cameras: tuple[CameraReport, ...]
+    masks: Mapping[str, UInt8Array] | None = None
+
+    @property
+    def usable(self) -> bool:
+        """Whether any camera gave usable evidence."""
+        return any(report.usable for report in self.cameras)
+
+    @property
+    def degraded(self) -> tuple[str, ...]:
+        """Ids of the cameras that gave no usable evidence (missing, dark, saturated)."""
+        return tuple(report.camera_id for report in self.cameras if not report.usable)
+
+
+# --- segmentation --------------------------------------------------------------------------
+
+
+def check_params(params: VisionParams) -> None:
+    """Reject vision parameters that cannot work; the message names the field.
+
+    Raises:
+        ValueError: naming the field and the accepted range.
+    """
+    if params.downsample < 1:
+        msg = f"vision.downsample must be >= 1, got {params.downsample}"
+        raise ValueError(msg)
+    if not 1 <= params.subcells <= _MAX_SUBCELLS:
+        msg = f"vision.subcells must lie in 1..{_MAX_SUBCELLS}, got {params.subcells}"
+        raise ValueError(msg)
+    if params.threads < 1:
+        msg = f"vision.threads must be >= 1, got {params.threads}"
+        raise ValueError(msg)
+    if params.sample_step < 1:
+        msg = f"vision.sample_step must be >= 1, got {params.sample_step}"
+        raise ValueError(msg)
+    for name in ("max_unusable_fraction", "min_grass_fraction"):
+        value = getattr(params, name)
+        if not 0.0 < value <= 1.0:
+            msg = f"vision.{name} must lie in (0, 1], got {value}"
+            raise ValueError(msg)
+    if params.min_blob_area < 0.0:
+        msg = f"vision.min_blob_area must be >= 0, got {params.min_blob_area}"
+        raise ValueError(msg)
+
+
+def check_frame(image: object, width: int, height: int, where: str) -> UInt8Array:
+    """The image as a uint8 BGR array of the expected size, or a :class:`FrameError`."""
+    if not isinstance(image, np.ndarray):
+        msg = f"{where}: a frame must be a numpy array, got {type(image).__name__}"
+        raise FrameError(msg)
+    if image.dtype != np.uint8:
+        msg = f"{where}: a frame must be uint8 BGR, got dtype {image.dtype}"
+        raise FrameError(msg)
+    if image.shape != (height, width, 3):
+        msg = (
+            f"{where}: a frame must have shape ({height}, {width}, 3) (rows, columns, BGR), "
+            f"got {image.shape}"
+        )
+        raise FrameError(msg)
+    return image
+
+
+def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Segmentation:
+    """The "line or obstacle" mask of one BGR frame (module docstring, step 1).
+
+    The mask has the frame's size divided by ``params.downsample``.
+
+    Raises:
+        FrameError: the image is not uint8 BGR (h, w, 3) with h and w divisible by
+            ``params.downsample``.
+    """
+    factor = params.downsample
+    if not isinstance(image, np.ndarray) or image.ndim != 3:
+        shape = getattr(image, "shape", None)
+        msg = f"{where}: a frame must be a uint8 array of shape (h, w, 3), got {shape}"
+        raise FrameError(msg)
+    height, width = image.shape[:2]
+    check_frame(image, width, height, where)
+    if height % factor or width % factor:
+        msg = f"{where}: frame size {width} x {height} is not divisible by downsample {factor}"
+        raise FrameError(msg)
+    small = (
+        cv2.resize(image, (width // factor, height // factor), interpolation=cv2.INTER_AREA)
+        if factor > 1
+        else np.ascontiguousarray(image)
+    )
+    step = params.sample_step
+    sample_size = (max(1, small.shape[1] // step), max(1, small.shape[0] // step))
+    sample_bgr = cv2.resize(small, sample_size, interpolation=cv2.INTER_NEAREST).reshape(-1, 3)
+    unusable = _unusable_status(sample_bgr, params)
+    if unusable is not None:
+        return Segmentation(unusable, None, None)
+
+    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+    sample_hsv = cv2.cvtColor(sample_bgr.reshape(1, -1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+    grass = estimate_grass(sample_hsv, params)
+    lut_h, lut_s, lut_v = _frame_luts(grass, params)
+    hue, saturation, value = cv2.split(hsv)
+    bits = cv2.bitwise_and(cv2.LUT(hue, lut_h), cv2.LUT(saturation, lut_s))
+    cv2.bitwise_and(bits, cv2.LUT(value, lut_v), dst=bits)
+    mask = cv2.compare(bits, 0, cv2.CMP_GT)
+    marked = cv2.countNonZero(mask) / mask.size
+    return Segmentation(CameraStatus.OK, mask, grass, marked)
+
+
+def _unusable_status(sample_bgr: UInt8Array, params: VisionParams) -> CameraStatus | None:
+    darkest = sample_bgr.min(axis=1)
+    brightest = sample_bgr.max(axis=1)
+    count = sample_bgr.shape[0]
+    if np.count_nonzero(brightest < params.dark_value) >= params.max_unusable_fraction * count:
+        return CameraStatus.DARK
+    if np.count_nonzero(darkest >= params.saturated_value) >= params.max_unusable_fraction * count:
+        return CameraStatus.SATURATED
+    return None
+
+
+def _hue_units(degrees: float) -> float:
+    return degrees / 2.0  # OpenCV's 8-bit hue is degrees / 2, 0..179
+
+
+def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
+    """The grass colour of a frame from a sample of its HSV pixels ``(N, 3)`` (OpenCV units).
+
+    Candidates are the pixels inside the prior box (hue range, minimum saturation and
+    value); their medians and IQR / 1.349 spreads are the model. With fewer candidates
+    than ``params.min_grass_fraction`` the prior box itself stands in.
+    """
+    hue = sample_hsv[:, 0]
+    saturation = sample_hsv[:, 1]
+    value = sample_hsv[:, 2]
+    candidates = (
+        (hue >= _hue_units(params.grass_hue_min_deg))
+        & (hue <= _hue_units(params.grass_hue_max_deg))
+        & (saturation >= params.grass_min_saturation)
+        & (value >= params.grass_min_value)
+    )
+    count = int(np.count_nonzero(candidates))
+    fraction = count / max(1, hue.size)
+    if count == 0 or fraction < params.min_grass_fraction:
+        hue_mid = _hue_units(0.5 * (params.grass_hue_min_deg + params.grass_hue_max_deg))
+        hue_spread = _hue_units(0.25 * (params.grass_hue_max_deg - params.grass_hue_min_deg))
+        return GrassModel(
+            hue_deg=2.0 * hue_mid,
+            hue_spread_deg=2.0 * hue_spread,
+            saturation=128.0,
+            saturation_spread=32.0,
+            value=128.0,
+            value_spread=32.0,
+            candidate_fraction=fraction,
+            from_prior=True,
+        )
+    h_med, h_spread = _median_spread(hue[candidates])
+    s_med, s_spread = _median_spread(saturation[candidates])
+    v_med, v_spread = _median_spread(value[candidates])
+    return GrassModel(
+        hue_deg=2.0 * h_med,
+        hue_spread_deg=2.0 * h_spread,
+        saturation=s_med,
+        saturation_spread=s_spread,
+        value=v_med,
+        value_spread=v_spread,
+        candidate_fraction=fraction,
+        from_prior=False,
+    )
+
+
+def _median_spread(values: UInt8Array) -> tuple[float, float]:
+    """Median and IQR / 1.349 (the standard deviation of a normal) of 8-bit values."""
+    cumulative = np.cumsum(np.bincount(values, minlength=256))
+    total = cumulative[-1]
+    q25, q50, q75 = np.searchsorted(cumulative, np.array([0.25, 0.5, 0.75]) * total)
+    return float(q50), max(1.0, float(q75 - q25) / 1.349)
+
+
+@functools.lru_cache(maxsize=16)
+def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
+    """The look-up-table bits that do not depend on the frame (orange, white hue, hue's S)."""
+    levels = np.arange(256)
+    lut_h = np.full(256, _WHITE_TEST, dtype=np.uint8)
+    orange_hue = (levels >= _hue_units(params.orange_hue_min_deg)) & (
+        levels <= _hue_units(params.orange_hue_max_deg)
+    )
+    lut_h[orange_hue] |= _ORANGE_TEST
+    lut_s = np.zeros(256, dtype=np.uint8)
+    lut_s[levels >= params.orange_min_saturation] |= _ORANGE_TEST
+    lut_s[levels >= params.hue_min_saturation] |= _HUE_TEST
+    lut_v = np.zeros(256, dtype=np.uint8)
+    lut_v[levels >= params.orange_min_value] |= _ORANGE_TEST
+    for lut in (lut_h, lut_s, lut_v):
+        lut.setflags(write=False)
+    return lut_h, lut_s, lut_v
+
+
+def _frame_luts(grass: GrassModel, params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
+    """Per-channel tables: bit i of ``lut_h[h] & lut_s[s] & lut_v[v]`` is test i's verdict."""
+    static_h, static_s, static_v = _static_luts(params)
+    lut_h, lut_s, lut_v = static_h.copy(), static_s.copy(), static_v.copy()
+    # hue test: outside the grass hue band, where saturated and not in shadow
+    half_band = _hue_units(
+        params.grass_hue_sigmas * grass.hue_spread_deg + params.grass_hue_margin_deg
+    )
+    hue = _hue_units(grass.hue_deg)
+    low, high = math.floor(hue - half_band), math.ceil(hue + half_band)
+    lut_h[: max(0, low)] |= _HUE_TEST
+    lut_h[min(256, high + 1) :] |= _HUE_TEST
+    shadow = grass.value - params.shadow_sigmas * grass.value_spread
+    lut_v[max(0, math.ceil(max(float(params.hue_min_value), shadow))) :] |= _HUE_TEST
+    # white test: less saturated and brighter than this frame's grass, within fixed bounds
+    white_s = grass.saturation - params.white_saturation_sigmas * grass.saturation_spread
+    white_s = min(max(white_s, params.white_saturation_floor), params.white_saturation_ceiling)
+    white_v = grass.value + params.white_value_sigmas * grass.value_spread
+    white_v = min(max(white_v, params.white_value_floor), params.white_value_ceiling)
+    lut_s[: math.floor(white_s) + 1] |= _WHITE_TEST
+    lut_v[math.ceil(white_v) :] |= _WHITE_TEST
+    return lut_h, lut_s, lut_v
+
+
+# --- ground projection, composite, decimation, despeckling --------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class GroundWarp:
+    """Where one camera's mask lands in the sub-cell grid: a remap over a bounding box.
+
+    ``map_xy`` (OpenCV fixed-point CV_16SC2) gives, for each sub-cell of the box
+    ``rows x cols``, the mask pixel seen there; ``footprint`` (0/255) marks the sub-cells
+    the camera sees at all.
+    """
+
+    camera_id: str
+    rows: slice
+    cols: slice
+    map_xy: Int16Array
+    footprint: UInt8Array
+
+
+def ground_warp(
+    camera: PinholeCamera, geometry: GridGeometry, subcells: int, downsample: int
+) -> GroundWarp | None:
+    """Precompute the remap of a camera's (downsampled) mask into the sub-cell grid.
+
+    Each sub-cell centre on the ground is projected through the camera model (homography
+    and distortion); those behind the camera, beyond the model's range or outside the image
+    see nothing. Returns None when the camera sees no part of the grid.
+    """
+    seg_camera = camera.downsampled(downsample)
+    width, height = seg_camera.intrinsics.width, seg_camera.intrinsics.height
+    fine_rows, fine_cols = geometry.rows * subcells, geometry.cols * subcells
+    cols_idx, rows_idx = np.meshgrid(np.arange(fine_cols), np.arange(fine_rows))
+    pixels_h = np.stack([cols_idx.ravel(), rows_idx.ravel(), np.ones(cols_idx.size)], axis=0)
+    ground = (base_from_grid_pixel(geometry, subcells) @ pixels_h)[:2].T
+    uv, valid = seg_camera.pixel_from_ground(ground)
+    with np.errstate(invalid="ignore"):
+        valid &= (uv[:, 0] > -0.5) & (uv[:, 0] < width - 0.5)
+        valid &= (uv[:, 1] > -0.5) & (uv[:, 1] < height - 0.5)
+    valid_grid = valid.reshape(fine_rows, fine_cols)
+    if not valid_grid.any():
+        return None
+    rows_any = np.flatnonzero(valid_grid.any(axis=1))
+    cols_any = np.flatnonzero(valid_grid.any(axis=0))
+    rows = slice(int(rows_any[0]), int(rows_any[-1]) + 1)
+    cols = slice(int(cols_any[0]), int(cols_any[-1]) + 1)
+    uv_grid = uv.reshape(fine_rows, fine_cols, 2)[rows, cols]
+    box_valid = valid_grid[rows, cols]
+    map_x = np.where(box_valid, uv_grid[..., 0], _OUTSIDE).astype(np.float32)
+    map_y = np.where(box_valid, uv_grid[..., 1], _OUTSIDE).astype(np.float32)
+    map_xy, _unused = cv2.convertMaps(map_x, map_y, cv2.CV_16SC2, nninterpolation=True)
+    footprint = np.where(box_valid, 255, 0).astype(np.uint8)
+    for array in (map_xy, footprint):
+        array.setflags(write=False)
+    return GroundWarp(camera.camera_id, rows, cols, map_xy, footprint)
+
+
+def warp_to_ground(mask: UInt8Array, warp: GroundWarp) -> UInt8Array:
+    """The mask sampled at the sub-cells of the warp's box (nearest pixel; 0 outside)."""
+    return np.asarray(
+        cv2.remap(
+            mask,
+            warp.map_xy,
+            None,
+            cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0,
+        ),
+        dtype=np.uint8,
+    )
+
+
+@functools.lru_cache(maxsize=_MAX_SUBCELLS)
+def _fraction_lut(subcells: int) -> Float32Array:
+    """Exact sub-cell fractions k / s^2 from 8-bit area averages ``round(255 k / s^2)``."""
+    levels = subcells * subcells
+    lut = (np.rint(np.arange(256) * levels / 255.0) / levels).astype(np.float32)
+    lut.setflags(write=False)
+    return lut
+
+
+def decimate(fine: UInt8Array, geometry: GridGeometry, subcells: int) -> Float32Array:
+    """Area-average a 0/255 sub-cell image to the cells: the fraction of each cell marked."""
+    expected = (geometry.rows * subcells, geometry.cols * subcells)
+    if fine.shape != expected:
+        msg = f"sub-cell image has shape {fine.shape}, expected {expected}"
+        raise ValueError(msg)
+    if subcells == 1:
+        return (fine > 0).astype(np.float32)
+    coarse = cv2.resize(fine, (geometry.cols, geometry.rows), interpolation=cv2.INTER_AREA)
+    return np.take(_fraction_lut(subcells), coarse)
+
+
+def despeckle(evidence: Float32Array, cell_size: float, min_blob_area: float) -> Float32Array:
+    """Remove 8-connected blobs of evidence whose marked ground area is below the limit.
+
+    A blob's marked area is the sum over its cells of evidence x cell area [m^2], so a glare
+    spot counts by the ground it covers, however it straddles cells.
+    """
+    if min_blob_area <= 0.0:
+        return evidence
+    occupied = (evidence > 0.0).astype(np.uint8)
+    count, labels = cv2.connectedComponents(occupied, connectivity=8)
+    if count <= 1:
+        return evidence
+    areas = np.bincount(labels.ravel(), weights=evidence.ravel(), minlength=count)
+    keep = areas * (cell_size * cell_size) >= min_blob_area
+    keep[0] = False
+    return np.asarray(evidence * keep[labels], dtype=np.float32)
+
+
+# --- the pipeline ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class _CameraOutput:
+    segmentation: Segmentation
+    warped: UInt8Array | None
+
+
+class VisionPipeline:
+    """Frames of the rig's cameras to one :class:`EvidenceGrid` per cycle.
+
+    Holds what is precomputed at start-up (the ground warps and coverages) and, when
+    ``params.threads > 1``, the worker threads; close it (or use it as a context manager)
+    to stop them. One cycle at a time: :meth:`process` is not re-entrant.
+    """
+
+    def __init__(
+        self,
+        cameras: Sequence[PinholeCamera],
+        geometry: GridGeometry,
+        params: VisionParams,
+        min_coverage: float = 0.5,
+    ) -> None:
+        """Precompute the warps of ``cameras`` into ``geometry``.
+
+        Raises:
+            ValueError: no cameras, duplicate camera ids, or unusable parameters.
+        """
+        check_params(params)
+        if not cameras:
+            msg = "a vision pipeline needs at least one camera"
+            raise ValueError(msg)
+        ids = [camera.camera_id for camera in cameras]
+        if len(set(ids)) != len(ids):
+            msg = f"camera ids must be unique, got {ids}"
+            raise ValueError(msg)
+        if not 0.0 < min_coverage <= 1.0:
+            msg = f"min_coverage must lie in (0, 1], got {min_coverage}"
+            raise ValueError(msg)
+        for camera in cameras:
+            k = camera.intrinsics
+            if k.width % params.downsample or k.height % params.downsample:
+                msg = (
+                    f"camera {camera.camera_id!r}: image {k.width} x {k.height} is not "
+                    f"divisible by vision.downsample {params.downsample}"
+                )
+                raise ValueError(msg)
+        self.cameras: tuple[PinholeCamera, ...] = tuple(cameras)
+        self.geometry = geometry
+        self.params = params
+        self.min_coverage = min_coverage
+        self.fine_shape = (geometry.rows * params.subcells, geometry.cols * params.subcells)
+        self.warps: dict[str, GroundWarp | None] = {
+            camera.camera_id: ground_warp(camera, geometry, params.subcells, params.downsample)
+            for camera in self.cameras
+        }
+        self._coverage_cache: dict[frozenset[str], tuple[Float32Array, BoolArray]] = {}
+        self._pool = (
+            ThreadPoolExecutor(max_workers=params.threads, thread_name_prefix="vision")
+            if params.threads > 1
+            else None
+        )
+
+    @classmethod
+    def from_config(
+        cls,
+        rig: CameraRigParams,
+        grid: GridParams,
+        vision: VisionParams,
+        base_dir: Path | None = None,
+    ) -> VisionPipeline:
+        """The pipeline of the configured rig (its enabled cameras) and grid.
+
+        Raises:
+            CalibrationError: a camera's calibration file cannot be used.
+            GridConfigError: the grid extents are not whole cells.
+        """
+        return cls(rig_from_params(rig, base_dir), grid_from_params(grid), vision, grid.min_coverage)
+
+    @property
+    def camera_ids(self) -> tuple[str, ...]:
+        """The cameras' ids, in order."""
+        return tuple(camera.camera_id for camera in self.cameras)
+
+    def close(self) -> None:
+        """Stop the worker threads (if any)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __enter__(self) -> VisionPipeline:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # -- stages (public so that the benchmark can time them one by one) --
+
+    def match_frames(
+        self, frames: Iterable[CameraFrame] | Mapping[str, CameraFrame]
+    ) -> dict[str, CameraFrame]:
+        """The frames by camera id, checked against the cameras' image sizes.
+
+        Raises:
+            FrameError: a frame of an unknown camera, two frames of one camera, or a frame
+                of the wrong size or type.
+        """
+        items = frames.values() if isinstance(frames, Mapping) else frames
+        by_id: dict[str, CameraFrame] = {}
+        known = {camera.camera_id: camera for camera in self.cameras}
+        for index, frame in enumerate(items):
+            if not isinstance(frame, CameraFrame):
+                msg = f"frames[{index}]: expected a CameraFrame, got {type(frame).__name__}"
+                raise FrameError(msg)
+            if frame.camera_id not in known:
+                msg = (
+                    f"frames[{index}]: unknown camera {frame.camera_id!r}; "
+                    f"this pipeline has {list(known)}"
+                )
+                raise FrameError(msg)
+            if frame.camera_id in by_id:
+                msg = f"frames[{index}]: a second frame of camera {frame.camera_id!r}"
+                raise FrameError(msg)
+            k = known[frame.camera_id].intrinsics
+            check_frame(frame.image, k.width, k.height, f"camera {frame.camera_id!r}")
+            by_id[frame.camera_id] = frame
+        return by_id
+
+    def segment_frame(self, frame: CameraFrame | None) -> Segmentation:
+        """Step 1 for one camera; a missing frame gives a MISSING segmentation."""
+        if frame is None:
+            return Segmentation(CameraStatus.MISSING, None, None)
+        return segment(frame.image, self.params, f"camera {frame.camera_id!r}")
+
+    def to_ground(self, camera_id: str, segmentation: Segmentation) -> UInt8Array | None:
+        """Step 2 for one camera: its mask in the sub-cells of its footprint box."""
+        warp = self.warps[camera_id]
+        if segmentation.mask is None or warp is None:
+            return None
+        return warp_to_ground(segmentation.mask, warp)
+
+    def composite(self, warped: Mapping[str, UInt8Array | None]) -> UInt8Array:
+        """Step 3: the per-sub-cell maximum over the cameras' warped masks."""
+        fine = np.zeros(self.fine_shape, dtype=np.uint8)
+        for camera_id, part in warped.items():
+            warp = self.warps[camera_id]
+            if part is None or warp is None:
+                continue
+            view = fine[warp.rows, warp.cols]
+            cv2.max(view, part, dst=view)
+        return fine
+
+    def evidence_grid(
+        self, fine: UInt8Array, usable: Iterable[str], stamp: float = 0.0
+    ) -> EvidenceGrid:
+        """Steps 4 and 5: decimate and despeckle; the coverage of the ``usable`` cameras."""
+        evidence = decimate(fine, self.geometry, self.params.subcells)
+        evidence = despeckle(evidence, self.geometry.cell_size, self.params.min_blob_area)
+        coverage, seen = self.coverage(usable)
+        return EvidenceGrid(self.geometry, evidence, coverage, seen, stamp)
+
+    def coverage(self, usable: Iterable[str]) -> tuple[Float32Array, BoolArray]:
+        """The fraction of each cell seen by the given cameras, and the cells counted seen."""
+        key = frozenset(usable)
+        cached = self._coverage_cache.get(key)
+        if cached is None:
+            fine = np.zeros(self.fine_shape, dtype=np.uint8)
+            for camera_id in key:
+                warp = self.warps[camera_id]
+                if warp is not None:
+                    view = fine[warp.rows, warp.cols]
+                    cv2.max(view, warp.footprint, dst=view)
+            fraction = decimate(fine, self.geometry, self.params.subcells)
+            seen = fraction >= self.min_coverage - 1e-6
+            fraction.setflags(write=False)
+            seen.setflags(write=False)
+            cached = (fraction, seen)
+            self._coverage_cache[key] = cached
+        return cached
+
+    def _camera_stage(self, camera_id: str, frame: CameraFrame | None) -> _CameraOutput:
+        segmentation = self.segment_frame(frame)
+        return _CameraOutput(segmentation, self.to_ground(camera_id, segmentation))
+
+    def process(
+        self,
+        frames: Iterable[CameraFrame] | Mapping[str, CameraFrame],
+        stamp: float | None = None,
+        keep_masks: bool = False,
+    ) -> VisionResult:
+        """One cycle: the frames that arrived (any subset of the cameras) to the grid.
+
+        Args:
+            frames: at most one frame per camera; a camera without one is reported MISSING
+                and its ground is unknown.
+            stamp: the grid's time stamp; by default the latest frame's (0 with no frame).
+            keep_masks: also return each usable camera's segmentation mask.
+
+        Raises:
+            FrameError: see :meth:`match_frames`.
+        """
+        by_id = self.match_frames(frames)
+        ids = self.camera_ids
+        if self._pool is not None:
+            outputs = list(self._pool.map(self._camera_stage, ids, [by_id.get(i) for i in ids]))
+        else:
+            outputs = [self._camera_stage(i, by_id.get(i)) for i in ids]
+        fine = self.composite({i: out.warped for i, out in zip(ids, outputs, strict=True)})
+        usable = [i for i, out in zip(ids, outputs, strict=True) if out.segmentation.usable]
+        if stamp is None:
+            stamp = max((frame.stamp for frame in by_id.values()), default=0.0)
+        grid = self.evidence_grid(fine, usable, stamp)
+        reports = tuple(
+            CameraReport(i, out.segmentation.status, out.segmentation.grass, out.segmentation.marked_fraction)
+            for i, out in zip(ids, outputs, strict=True)
+        )
+        masks = None
+        if keep_masks:
+            masks = {
+                i: out.segmentation.mask
+                for i, out in zip(ids, outputs, strict=True)
+                if out.segmentation.mask is not None
+            }
+        return VisionResult(grid, reports, masks)
+

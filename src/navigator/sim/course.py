@@ -1,0 +1,690 @@
+"""The course model, its validating YAML loader and its atomic writer.
+
+The file format is ``navigator-course/1`` (``/work/shared/specs/course-format.md``): a YAML
+mapping in the world frame (x east, y north, metres; yaw counter-clockwise from +x, radians).
+
+How this module reads the spec where it is silent:
+
+- Required at the top level: ``format`` (exactly ``navigator-course/1``), ``name`` (a
+  non-empty string), ``route`` (a polyline of >= 2 points with a positive length) and
+  ``start``. Optional: ``description`` (default ""), ``line_width`` (0.076), ``lines``,
+  ``obstacles``, ``potholes`` (default empty; an empty value ``lines:`` means empty too),
+  ``goal_tolerance`` (1.0), ``time_limit`` (300.0) and ``leader`` (none).
+- Inside an entry (an obstacle, a pothole, ``start``, ``leader``) every key of the spec's
+  example is required: the spec gives defaults only at the top level, so a file never
+  depends on a default it does not show.
+- A wall is a polyline of thick segments; each segment is a rectangle ``thickness`` wide,
+  extended by ``thickness / 2`` beyond both of its ends so that the segments of a bent wall
+  join without gaps (square caps).
+- Every size (radius, length, width, thickness, height, line width, goal tolerance, time
+  limit) must be > 0; a leader's ``speed`` and ``follow_distance`` must be >= 0.
+- ``start`` must not lie inside an obstacle (its base_link point; the footprint is the
+  judge's business and depends on the vehicle).
+
+Errors are :class:`CourseError` (a ``ValueError``) whose message names the file, the line
+and the key as a path such as ``obstacles[3].radius``; an unknown key names the nearest
+known one. The model's own checks (in ``__post_init__``) raise the same error without a
+file, so a course built in code is checked exactly as a loaded one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import difflib
+import itertools
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, NoReturn
+
+import yaml
+
+from navigator.types import Pose2D
+
+FORMAT = "navigator-course/1"
+
+Point = tuple[float, float]
+Polyline = tuple[Point, ...]
+
+
+class CourseError(ValueError):
+    """A course file or value that cannot be used; the message says where and why.
+
+    Attributes:
+        detail: what is wrong, without the location.
+        key: the offending key as a path (``obstacles[3].radius``), or "" for the whole.
+        where: ``file:line`` when the course came from a file, else "".
+    """
+
+    def __init__(self, detail: str, *, key: str = "", where: str = "") -> None:
+        self.detail = detail
+        self.key = key
+        self.where = where
+        text = f"{key}: {detail}" if key else detail
+        super().__init__(f"{where}: {text}" if where else text)
+
+
+# --- the model ---------------------------------------------------------------------------
+
+
+def _number(value: object, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        msg = f"must be a number, got {value!r}"
+        raise CourseError(msg, key=key)
+    number = float(value)
+    if not math.isfinite(number):
+        msg = f"must be finite, got {value!r}"
+        raise CourseError(msg, key=key)
+    return number
+
+
+def _positive(value: object, key: str) -> float:
+    number = _number(value, key)
+    if number <= 0.0:
+        msg = f"must be > 0, got {number!r}"
+        raise CourseError(msg, key=key)
+    return number
+
+
+def _non_negative(value: object, key: str) -> float:
+    number = _number(value, key)
+    if number < 0.0:
+        msg = f"must be >= 0, got {number!r}"
+        raise CourseError(msg, key=key)
+    return number
+
+
+def _polyline(points: Iterable[Iterable[object]], key: str, min_points: int = 2) -> Polyline:
+    """Normalise any sequence of (x, y) pairs (lists, tuples, an (n, 2) array) to tuples."""
+    result: list[Point] = []
+    for i, point in enumerate(points):
+        pair = tuple(point)
+        if len(pair) != 2:
+            msg = f"a point must be [x, y], got {len(pair)} values"
+            raise CourseError(msg, key=f"{key}[{i}]")
+        result.append((_number(pair[0], f"{key}[{i}][0]"), _number(pair[1], f"{key}[{i}][1]")))
+    if len(result) < min_points:
+        msg = f"needs at least {min_points} points, got {len(result)}"
+        raise CourseError(msg, key=key)
+    return tuple(result)
+
+
+def polyline_length(points: Sequence[Point]) -> float:
+    """Total length [m] of a polyline."""
+    return sum(
+        math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(points)
+    )
+
+
+Rectangle = tuple[float, float, float, float, float]  # cx, cy, half_length, half_width, yaw
+
+
+def _rect_contains(rect: Rectangle, x: float, y: float) -> bool:
+    cx, cy, half_length, half_width, yaw = rect
+    dx, dy = x - cx, y - cy
+    c, s = math.cos(yaw), math.sin(yaw)
+    return abs(c * dx + s * dy) <= half_length and abs(-s * dx + c * dy) <= half_width
+
+
+@dataclass(frozen=True, slots=True)
+class Barrel:
+    """An upright drum, a circle in plan: centre [m], radius [m], height [m]."""
+
+    x: float
+    y: float
+    radius: float = 0.30
+    height: float = 0.95
+    kind: ClassVar[str] = "barrel"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", _number(self.x, "x"))
+        object.__setattr__(self, "y", _number(self.y, "y"))
+        object.__setattr__(self, "radius", _positive(self.radius, "radius"))
+        object.__setattr__(self, "height", _positive(self.height, "height"))
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point (x, y) lies inside or on the barrel."""
+        return math.hypot(x - self.x, y - self.y) <= self.radius
+
+
+@dataclass(frozen=True, slots=True)
+class Box:
+    """A rectangular block of debris: centre [m], size along/across its yaw [m], height [m]."""
+
+    x: float
+    y: float
+    length: float
+    width: float
+    yaw: float = 0.0
+    height: float = 0.3
+    kind: ClassVar[str] = "box"
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "yaw"):
+            object.__setattr__(self, name, _number(getattr(self, name), name))
+        for name in ("length", "width", "height"):
+            object.__setattr__(self, name, _positive(getattr(self, name), name))
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point (x, y) lies inside or on the box."""
+        return _rect_contains((self.x, self.y, self.length / 2, self.width / 2, self.yaw), x, y)
+
+
+@dataclass(frozen=True, slots=True)
+class Wall:
+    """A fence: a polyline of segments ``thickness`` thick (square caps), ``height`` high."""
+
+    points: Polyline
+    thickness: float = 0.1
+    height: float = 1.0
+    kind: ClassVar[str] = "wall"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "points", _polyline(self.points, "points"))
+        object.__setattr__(self, "thickness", _positive(self.thickness, "thickness"))
+        object.__setattr__(self, "height", _positive(self.height, "height"))
+
+    def segment_boxes(self) -> tuple[Rectangle, ...]:
+        """Each segment as a rectangle ``(cx, cy, half_length, half_width, yaw)``.
+
+        A segment of length l becomes a rectangle l + thickness long (square caps), so
+        consecutive segments overlap at their joint. A zero-length segment is a square.
+        """
+        half = self.thickness / 2
+        boxes: list[Rectangle] = []
+        for (ax, ay), (bx, by) in itertools.pairwise(self.points):
+            length = math.hypot(bx - ax, by - ay)
+            yaw = math.atan2(by - ay, bx - ax) if length > 0.0 else 0.0
+            boxes.append(((ax + bx) / 2, (ay + by) / 2, length / 2 + half, half, yaw))
+        return tuple(boxes)
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the point (x, y) lies inside or on the wall."""
+        return any(_rect_contains(box, x, y) for box in self.segment_boxes())
+
+
+Obstacle = Barrel | Box | Wall
+OBSTACLE_KINDS: dict[str, type[Barrel] | type[Box] | type[Wall]] = {
+    "barrel": Barrel,
+    "box": Box,
+    "wall": Wall,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Pothole:
+    """A white painted disc on the ground (2-D: cameras see it, the laser does not)."""
+
+    x: float
+    y: float
+    radius: float = 0.30
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "x", _number(self.x, "x"))
+        object.__setattr__(self, "y", _number(self.y, "y"))
+        object.__setattr__(self, "radius", _positive(self.radius, "radius"))
+
+
+@dataclass(frozen=True, slots=True)
+class Leader:
+    """A barrel-sized target driving ``path`` at ``speed`` from t = 0 (follow the leader).
+
+    It starts at the path's first point and stops at its last; see
+    :class:`navigator.sim.shapes.LeaderTrack` for its position at a time.
+    """
+
+    path: Polyline
+    speed: float = 1.0
+    radius: float = 0.30
+    follow_distance: float = 2.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", _polyline(self.path, "path"))
+        object.__setattr__(self, "speed", _non_negative(self.speed, "speed"))
+        object.__setattr__(self, "radius", _positive(self.radius, "radius"))
+        object.__setattr__(
+            self, "follow_distance", _non_negative(self.follow_distance, "follow_distance")
+        )
+
+
+def _join(prefix: str, key: str) -> str:
+    """A key path: ``_join("obstacles[3]", "radius") == "obstacles[3].radius"``."""
+    if not prefix:
+        return key
+    if not key:
+        return prefix
+    return f"{prefix}{key}" if key.startswith("[") else f"{prefix}.{key}"
+
+
+@dataclass(frozen=True, slots=True)
+class Course:
+    """One course: everything the simulator and the judge need (course-format.md, v1)."""
+
+    name: str
+    route: Polyline
+    start: Pose2D
+    lines: tuple[Polyline, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
+    potholes: tuple[Pothole, ...] = ()
+    description: str = ""
+    line_width: float = 0.076
+    goal_tolerance: float = 1.0
+    time_limit: float = 300.0
+    leader: Leader | None = None
+    format: str = FORMAT
+
+    def __post_init__(self) -> None:
+        if self.format != FORMAT:
+            msg = f"must be exactly {FORMAT!r}, got {self.format!r}"
+            raise CourseError(msg, key="format")
+        if not isinstance(self.name, str) or not self.name:
+            msg = f"must be a non-empty string, got {self.name!r}"
+            raise CourseError(msg, key="name")
+        if not isinstance(self.description, str):
+            msg = f"must be a string, got {self.description!r}"
+            raise CourseError(msg, key="description")
+        route = _polyline(self.route, "route")
+        if polyline_length(route) <= 0.0:
+            msg = "must have a positive length (its points are all the same)"
+            raise CourseError(msg, key="route")
+        object.__setattr__(self, "route", route)
+        lines = tuple(_polyline(line, f"lines[{i}]") for i, line in enumerate(self.lines))
+        object.__setattr__(self, "lines", lines)
+        obstacles = tuple(self.obstacles)
+        for i, obstacle in enumerate(obstacles):
+            if not isinstance(obstacle, Barrel | Box | Wall):
+                msg = f"must be a Barrel, Box or Wall, got {type(obstacle).__name__}"
+                raise CourseError(msg, key=f"obstacles[{i}]")
+        object.__setattr__(self, "obstacles", obstacles)
+        potholes = tuple(self.potholes)
+        for i, pothole in enumerate(potholes):
+            if not isinstance(pothole, Pothole):
+                msg = f"must be a Pothole, got {type(pothole).__name__}"
+                raise CourseError(msg, key=f"potholes[{i}]")
+        object.__setattr__(self, "potholes", potholes)
+        if not isinstance(self.start, Pose2D):
+            msg = f"must be a Pose2D, got {type(self.start).__name__}"
+            raise CourseError(msg, key="start")
+        for axis in ("x", "y", "yaw"):
+            _number(getattr(self.start, axis), f"start.{axis}")
+        if self.leader is not None and not isinstance(self.leader, Leader):
+            msg = f"must be a Leader or None, got {type(self.leader).__name__}"
+            raise CourseError(msg, key="leader")
+        for name in ("line_width", "goal_tolerance", "time_limit"):
+            object.__setattr__(self, name, _positive(getattr(self, name), name))
+        for i, obstacle in enumerate(obstacles):
+            if obstacle.contains(self.start.x, self.start.y):
+                msg = (
+                    f"base_link ({self.start.x}, {self.start.y}) is inside obstacles[{i}] "
+                    f"({obstacle.kind})"
+                )
+                raise CourseError(msg, key="start")
+
+    @property
+    def route_length(self) -> float:
+        """Length of the route [m]: the most progress a run can score."""
+        return polyline_length(self.route)
+
+    @property
+    def goal(self) -> Point:
+        """The route's last point: the run finishes within ``goal_tolerance`` of it."""
+        return self.route[-1]
+
+
+# --- loading -------------------------------------------------------------------------------
+
+_TOP_KEYS = (
+    "format",
+    "name",
+    "description",
+    "line_width",
+    "lines",
+    "route",
+    "obstacles",
+    "potholes",
+    "start",
+    "goal_tolerance",
+    "time_limit",
+    "leader",
+)
+_TOP_REQUIRED = ("format", "name", "route", "start")
+_ENTRY_KEYS: dict[str, tuple[str, ...]] = {
+    "barrel": ("kind", "x", "y", "radius", "height"),
+    "box": ("kind", "x", "y", "length", "width", "yaw", "height"),
+    "wall": ("kind", "points", "thickness", "height"),
+    "pothole": ("x", "y", "radius"),
+    "start": ("x", "y", "yaw"),
+    "leader": ("path", "speed", "radius", "follow_distance"),
+}
+
+
+def _nearest_hint(word: str, known: Sequence[str]) -> str:
+    nearest = difflib.get_close_matches(word, list(known), n=1)
+    if nearest:
+        return f" (did you mean '{nearest[0]}'?)"
+    return f" (known: {', '.join(known)})"
+
+
+class _Reader:
+    """Walks the composed YAML node tree, so every error can name its line."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.constructor = yaml.SafeLoader("")
+
+    def fail(self, node: yaml.Node, key: str, detail: str) -> NoReturn:
+        raise CourseError(detail, key=key, where=f"{self.path}:{node.start_mark.line + 1}")
+
+    def mapping(
+        self,
+        node: yaml.Node,
+        key: str,
+        known: Sequence[str],
+        required: Sequence[str],
+    ) -> dict[str, tuple[yaml.Node, yaml.Node]]:
+        """The entries of a mapping node by key, checked against the known and required keys."""
+        where = key or "the top level"
+        if not isinstance(node, yaml.MappingNode):
+            self.fail(node, key, f"{where} must be a mapping of keys to values")
+        entries: dict[str, tuple[yaml.Node, yaml.Node]] = {}
+        for key_node, value_node in node.value:
+            name = self.constructor.construct_object(key_node, deep=True)
+            path = _join(key, str(name))
+            if not isinstance(name, str):
+                self.fail(key_node, path, f"keys must be strings, got {name!r}")
+            if name not in known:
+                self.fail(key_node, path, f"unknown key '{name}'{_nearest_hint(name, known)}")
+            if name in entries:
+                self.fail(key_node, path, "key given twice")
+            entries[name] = (key_node, value_node)
+        for name in required:
+            if name not in entries:
+                self.fail(node, _join(key, name), "missing required key")
+        return entries
+
+    def scalar(self, node: yaml.Node) -> Any:  # noqa: ANN401 -- whatever YAML says it is
+        return self.constructor.construct_object(node, deep=True)
+
+    def number(self, node: yaml.Node, key: str) -> float:
+        value = self.scalar(node)
+        # PyYAML follows YAML 1.1, where an unquoted 1e3 (no dot) is a string: take it as
+        # the number the author meant, but never a quoted string.
+        if (
+            isinstance(node, yaml.ScalarNode)
+            and node.style is None
+            and isinstance(value, str)
+            and value.strip().lower() not in {"inf", "+inf", "-inf", "nan", "infinity"}
+        ):
+            with contextlib.suppress(ValueError):
+                value = float(value)
+        try:
+            return _number(value, key)
+        except CourseError as error:
+            self.fail(node, key, error.detail)
+
+    def string(self, node: yaml.Node, key: str) -> str:
+        value = self.scalar(node)
+        if not isinstance(value, str):
+            self.fail(node, key, f"must be a string, got {value!r}")
+        return value
+
+    def sequence(self, node: yaml.Node, key: str, *, allow_null: bool = False) -> list[yaml.Node]:
+        if allow_null and self.is_null(node):
+            return []
+        if not isinstance(node, yaml.SequenceNode):
+            self.fail(node, key, f"must be a list, got {self.scalar(node)!r}")
+        return list(node.value)
+
+    def polyline(self, node: yaml.Node, key: str) -> Polyline:
+        points = self.sequence(node, key)
+        result: list[Point] = []
+        for i, point_node in enumerate(points):
+            pair = self.sequence(point_node, f"{key}[{i}]")
+            if len(pair) != 2:
+                self.fail(
+                    point_node, f"{key}[{i}]", f"a point must be [x, y], got {len(pair)} values"
+                )
+            result.append(
+                (self.number(pair[0], f"{key}[{i}][0]"), self.number(pair[1], f"{key}[{i}][1]"))
+            )
+        if len(result) < 2:
+            self.fail(node, key, f"needs at least 2 points, got {len(result)}")
+        return tuple(result)
+
+    def build(
+        self,
+        cls: type[Any],
+        node: yaml.Node,
+        key: str,
+        entries: dict[str, tuple[yaml.Node, yaml.Node]],
+        values: dict[str, Any],
+    ) -> Any:  # noqa: ANN401 -- one of the model's dataclasses
+        """``cls(**values)``, re-raising the model's own checks with this file and line."""
+        try:
+            return cls(**values)
+        except CourseError as error:
+            field = error.key.split(".")[0].split("[")[0]
+            where_node = entries[field][1] if field in entries else node
+            self.fail(where_node, _join(key, error.key), error.detail)
+
+    def entry_numbers(
+        self, node: yaml.Node, key: str, kind: str, *, skip: Sequence[str] = ()
+    ) -> tuple[dict[str, tuple[yaml.Node, yaml.Node]], dict[str, Any]]:
+        known = _ENTRY_KEYS[kind]
+        entries = self.mapping(node, key, known, known)
+        values: dict[str, Any] = {
+            name: self.number(entries[name][1], f"{key}.{name}")
+            for name in known
+            if name not in skip and name != "kind"
+        }
+        return entries, values
+
+    def obstacle(self, node: yaml.Node, key: str) -> Obstacle:
+        if not isinstance(node, yaml.MappingNode):
+            self.fail(node, key, "an obstacle must be a mapping with a 'kind'")
+        kind_node = next((v for k, v in node.value if self.scalar(k) == "kind"), None)
+        if kind_node is None:
+            self.fail(
+                node,
+                f"{key}.kind",
+                f"missing required key 'kind' (one of {', '.join(OBSTACLE_KINDS)})",
+            )
+        kind = self.scalar(kind_node)
+        if not isinstance(kind, str) or kind not in OBSTACLE_KINDS:
+            hint = difflib.get_close_matches(str(kind), list(OBSTACLE_KINDS), n=1)
+            guess = f"did you mean '{hint[0]}'? " if hint else ""
+            self.fail(
+                kind_node,
+                f"{key}.kind",
+                f"unknown obstacle kind {kind!r} ({guess}known: {', '.join(OBSTACLE_KINDS)})",
+            )
+        skip = ("points",) if kind == "wall" else ()
+        entries, values = self.entry_numbers(node, key, kind, skip=skip)
+        if kind == "wall":
+            values["points"] = self.polyline(entries["points"][1], f"{key}.points")
+        obstacle: Obstacle = self.build(OBSTACLE_KINDS[kind], node, key, entries, values)
+        return obstacle
+
+    def course(self, node: yaml.Node) -> Course:
+        entries = self.mapping(node, "", _TOP_KEYS, _TOP_REQUIRED)
+        values: dict[str, Any] = {}
+        fmt = self.string(entries["format"][1], "format")
+        if fmt != FORMAT:
+            self.fail(entries["format"][1], "format", f"must be exactly {FORMAT!r}, got {fmt!r}")
+        values["format"] = fmt
+        values["name"] = self.string(entries["name"][1], "name")
+        if "description" in entries:
+            value_node = entries["description"][1]
+            text = self.scalar(value_node)
+            values["description"] = "" if text is None else self.string(value_node, "description")
+        for name in ("line_width", "goal_tolerance", "time_limit"):
+            if name in entries:
+                values[name] = self.number(entries[name][1], name)
+        values["route"] = self.polyline(entries["route"][1], "route")
+        if "lines" in entries:
+            nodes = self.sequence(entries["lines"][1], "lines", allow_null=True)
+            values["lines"] = tuple(self.polyline(n, f"lines[{i}]") for i, n in enumerate(nodes))
+        if "obstacles" in entries:
+            nodes = self.sequence(entries["obstacles"][1], "obstacles", allow_null=True)
+            values["obstacles"] = tuple(
+                self.obstacle(n, f"obstacles[{i}]") for i, n in enumerate(nodes)
+            )
+        if "potholes" in entries:
+            nodes = self.sequence(entries["potholes"][1], "potholes", allow_null=True)
+            potholes = []
+            for i, pothole_node in enumerate(nodes):
+                key = f"potholes[{i}]"
+                sub_entries, sub_values = self.entry_numbers(pothole_node, key, "pothole")
+                potholes.append(self.build(Pothole, pothole_node, key, sub_entries, sub_values))
+            values["potholes"] = tuple(potholes)
+        start_node = entries["start"][1]
+        _, start_values = self.entry_numbers(start_node, "start", "start")
+        values["start"] = Pose2D(**start_values)
+        leader_node = entries["leader"][1] if "leader" in entries else None
+        if leader_node is not None and not self.is_null(leader_node):
+            sub_entries, sub_values = self.entry_numbers(
+                leader_node, "leader", "leader", skip=("path",)
+            )
+            sub_values["path"] = self.polyline(sub_entries["path"][1], "leader.path")
+            values["leader"] = self.build(Leader, leader_node, "leader", sub_entries, sub_values)
+        course: Course = self.build(Course, node, "", entries, values)
+        return course
+
+    def is_null(self, node: yaml.Node) -> bool:
+        return isinstance(node, yaml.ScalarNode) and self.scalar(node) is None
+
+
+def load_course(path: Path | str) -> Course:
+    """Read and check a course file (``navigator-course/1``).
+
+    Raises:
+        CourseError: the file cannot be read, is not YAML, or breaks the format; the
+            message names the file, the line and the key (e.g. ``obstacles[3].radius``).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        msg = f"cannot read course file: {error}"
+        raise CourseError(msg, where=str(path)) from error
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
+        problem = getattr(error, "problem", None) or str(error)
+        msg = f"not valid YAML: {problem}"
+        raise CourseError(msg, where=where) from error
+    if node is None:
+        msg = f"the file is empty; a course needs at least {', '.join(_TOP_REQUIRED)}"
+        raise CourseError(msg, where=str(path))
+    return _Reader(path).course(node)
+
+
+# --- writing -------------------------------------------------------------------------------
+
+
+def _points(points: Polyline) -> list[list[float]]:
+    return [[x, y] for x, y in points]
+
+
+def course_to_mapping(course: Course) -> dict[str, Any]:
+    """The course as plain YAML-ready data, keys in the spec's order, every value explicit."""
+    data: dict[str, Any] = {"format": course.format, "name": course.name}
+    if course.description:
+        data["description"] = course.description
+    data["line_width"] = course.line_width
+    data["lines"] = [_points(line) for line in course.lines]
+    data["route"] = _points(course.route)
+    obstacles: list[dict[str, Any]] = []
+    for obstacle in course.obstacles:
+        if isinstance(obstacle, Barrel):
+            obstacles.append(
+                {
+                    "kind": "barrel",
+                    "x": obstacle.x,
+                    "y": obstacle.y,
+                    "radius": obstacle.radius,
+                    "height": obstacle.height,
+                }
+            )
+        elif isinstance(obstacle, Box):
+            obstacles.append(
+                {
+                    "kind": "box",
+                    "x": obstacle.x,
+                    "y": obstacle.y,
+                    "length": obstacle.length,
+                    "width": obstacle.width,
+                    "yaw": obstacle.yaw,
+                    "height": obstacle.height,
+                }
+            )
+        else:
+            obstacles.append(
+                {
+                    "kind": "wall",
+                    "points": _points(obstacle.points),
+                    "thickness": obstacle.thickness,
+                    "height": obstacle.height,
+                }
+            )
+    data["obstacles"] = obstacles
+    data["potholes"] = [{"x": p.x, "y": p.y, "radius": p.radius} for p in course.potholes]
+    data["start"] = {"x": course.start.x, "y": course.start.y, "yaw": course.start.yaw}
+    data["goal_tolerance"] = course.goal_tolerance
+    data["time_limit"] = course.time_limit
+    if course.leader is not None:
+        data["leader"] = {
+            "path": _points(course.leader.path),
+            "speed": course.leader.speed,
+            "radius": course.leader.radius,
+            "follow_distance": course.leader.follow_distance,
+        }
+    return data
+
+
+def course_to_yaml(course: Course) -> str:
+    """The text of the course file; floats are written with ``repr`` so they load back exactly."""
+    return yaml.safe_dump(
+        course_to_mapping(course),
+        sort_keys=False,
+        default_flow_style=None,
+        allow_unicode=True,
+        width=100,
+    )
+
+
+def write_course(course: Course, path: Path | str) -> None:
+    """Write ``course`` to ``path`` atomically: a temporary file beside it, then a rename.
+
+    A reader sees the old file or the whole new one, never half of it; on any failure the
+    temporary file is removed and ``path`` is left as it was.
+
+    Raises:
+        CourseError: the file cannot be written (the message names it).
+    """
+    path = Path(path)
+    text = course_to_yaml(course)
+    try:
+        fd, temp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as error:
+        msg = f"cannot write course file: {error}"
+        raise CourseError(msg, where=str(path)) from error
+    temp = Path(temp_name)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
+        temp.chmod(0o644)  # mkstemp makes 0600; a course is an ordinary, shareable file
+        temp.replace(path)
+    except BaseException as error:
+        temp.unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            msg = f"cannot write course file: {error}"
+            raise CourseError(msg, where=str(path)) from error
+        raise

@@ -1,0 +1,586 @@
+"""Seeded generators of IGVC-like courses, registered by kind in :data:`GENERATORS`.
+
+Every generator builds a lane the same way: a centreline of straights and circular arcs
+(piecewise-constant curvature, so the heading is continuous and the tightest curve is the
+smallest arc radius), sampled every ``sample_step`` metres with exact arc formulas; the two
+painted lines are offset +-``lane_width / 2`` along the normals at the same samples. The
+route is the centreline; the start is its first point, facing along it.
+
+Invariants of a generated course (each is tested on many seeds):
+
+- length within ``[min_length, max_length]``; every arc radius >= ``min_radius``;
+- the heading stays within +-``max_heading_deg`` of the start heading, so the lane always
+  advances and never comes back on itself;
+- the lines are ``lane_width`` apart everywhere;
+- obstacles stand in groups on cross-sections at least ``min_spacing`` apart along the
+  route (so a vehicle can weave between them), none within ``lead_in`` of the start or
+  ``lead_out`` of the goal;
+- at every group's cross-section there is a free lateral gap of at least
+  ``vehicle_width + 2 * side_margin`` (0.95 + 2 x 0.25 = 1.45 m) between the inner edges of
+  the paint and the obstacles' and potholes' extents across the lane.
+
+The same kind, seed and parameters give the same course, bit for bit: all randomness comes
+from one ``numpy.random.default_rng(seed)``, drawn in a fixed order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from navigator.registry import Registry
+from navigator.sim.course import Barrel, Box, Course, Leader, Obstacle, Pothole, Wall
+from navigator.sim.shapes import RouteTrack
+from navigator.types import FloatArray, Pose2D
+
+# Coordinates are written rounded to a micrometre: files stay readable and the rounding
+# cannot move anything by a measurable amount.
+_DECIMALS = 6
+# Gaps are checked against the paint's straight chords between samples; on the tightest
+# inner line (radius 4.5 m, chords of 0.19 m) a chord sags 1 mm from the true curve, so the
+# generator keeps this much more than the required gap.
+_GAP_SLACK = 0.01
+_TRIES = 50
+
+
+@dataclass(frozen=True, slots=True)
+class GeneratorParams:
+    """Everything a course generator may vary; each kind has its own defaults."""
+
+    lane_width: float = 3.0  # [m] between line centres (10 ft, IGVC)
+    line_width: float = 0.076  # [m] paint (3 in)
+    min_radius: float = 6.0  # [m] tightest arc
+    max_radius: float = 30.0  # [m] gentlest arc
+    min_length: float = 100.0  # [m] route length is drawn uniformly in [min, max]
+    max_length: float = 300.0
+    sample_step: float = 0.25  # [m] spacing of route and line samples
+    max_heading_deg: float = 80.0  # heading bound relative to the start heading
+    straight_fraction: float = 0.3  # share of pieces that are straights
+    min_straight: float = 3.0  # [m]
+    max_straight: float = 15.0  # [m]
+    min_turn_deg: float = 15.0  # turning angle of one arc
+    max_turn_deg: float = 90.0
+    lead_in: float = 8.0  # [m] obstacle-free straight at the start
+    lead_out: float = 4.0  # [m] obstacle-free stretch before the goal
+    min_spacing: float = 6.0  # [m] between obstacle groups along the route
+    max_spacing: float = 14.0  # [m]
+    vehicle_width: float = 0.95  # [m] the footprint width the gaps must pass
+    side_margin: float = 0.25  # [m] wanted on each side of the vehicle in a gap
+    barrel_radius: float = 0.30
+    barrel_height: float = 0.95
+    pair_fraction: float = 0.25  # share of groups that are two barrels side by side
+    pothole_fraction: float = 0.2  # share of groups that are a pothole
+    pothole_radius: float = 0.30
+    box_min_size: float = 0.2  # [m] box length and width are drawn in [min, max]
+    box_max_size: float = 0.5
+    box_min_height: float = 0.1
+    box_max_height: float = 0.6
+    max_boxes_per_group: int = 3
+    leader_start: float = 3.0  # [m] of route arc length where the leader starts
+    leader_overrun: float = 5.0  # [m] the leader's path goes on past the goal
+    leader_speed: float = 1.0  # [m/s]
+    leader_radius: float = 0.30
+    follow_distance: float = 2.0
+    goal_tolerance: float = 1.0
+    min_mean_speed: float = 0.5  # [m/s] time limit = max(min_time_limit, length / this)
+    min_time_limit: float = 120.0  # [s]
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                msg = f"GeneratorParams.{f.name} must be a number, got {value!r}"
+                raise ValueError(msg)
+            if not math.isfinite(value) or value < 0.0:
+                msg = f"GeneratorParams.{f.name} must be finite and >= 0, got {value!r}"
+                raise ValueError(msg)
+        checks = (
+            (self.lane_width > 0.0 and self.sample_step > 0.0, "lane_width, sample_step > 0"),
+            (self.min_radius > self.lane_width / 2, "min_radius > lane_width / 2"),
+            (self.min_radius <= self.max_radius, "min_radius <= max_radius"),
+            (0.0 < self.min_length <= self.max_length, "0 < min_length <= max_length"),
+            (self.min_straight <= self.max_straight, "min_straight <= max_straight"),
+            (0.0 < self.min_turn_deg <= self.max_turn_deg, "0 < min_turn_deg <= max_turn_deg"),
+            (0.0 < self.max_heading_deg < 90.0, "0 < max_heading_deg < 90"),
+            (0.0 < self.min_spacing <= self.max_spacing, "0 < min_spacing <= max_spacing"),
+            (self.lead_in + self.lead_out < self.min_length, "lead_in + lead_out < min_length"),
+            (self.box_min_size <= self.box_max_size, "box_min_size <= box_max_size"),
+            (self.box_min_height <= self.box_max_height, "box_min_height <= box_max_height"),
+            (
+                self.required_gap + 2 * self.barrel_radius < self.lane_width - self.line_width,
+                "vehicle_width + 2 side_margin + 2 barrel_radius < lane_width - line_width",
+            ),
+            (self.leader_start < self.min_length, "leader_start < min_length"),
+            (self.min_mean_speed > 0.0, "min_mean_speed > 0"),
+        )
+        for ok, rule in checks:
+            if not ok:
+                msg = f"GeneratorParams: need {rule}"
+                raise ValueError(msg)
+
+    @property
+    def required_gap(self) -> float:
+        """Free lateral gap [m] kept at every obstacle cross-section."""
+        return self.vehicle_width + 2 * self.side_margin
+
+
+@dataclass(frozen=True, slots=True)
+class Piece:
+    """A stretch of centreline of constant curvature [1/m] (0: straight; > 0: turns left)."""
+
+    length: float
+    curvature: float = 0.0
+
+    @classmethod
+    def arc(cls, radius: float, turn_deg: float) -> Piece:
+        """An arc of ``radius`` turning ``turn_deg`` (positive left, negative right)."""
+        return cls(radius * math.radians(abs(turn_deg)), math.copysign(1.0 / radius, turn_deg))
+
+
+def sample_centreline(
+    pieces: Sequence[Piece], step: float, start: Pose2D | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Sample a chain of pieces every ``step`` metres (and at its end), exactly.
+
+    Returns:
+        (points (n, 2), headings (n,) [rad], arc lengths (n,) [m]).
+    """
+    start = start if start is not None else Pose2D()
+    lengths = np.array([p.length for p in pieces], dtype=np.float64)
+    curvature = np.array([p.curvature for p in pieces], dtype=np.float64)
+    s0 = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
+    total = float(lengths.sum())
+    # Pose at the start of each piece, by the same closed form as the samples below.
+    x0 = np.empty(len(pieces))
+    y0 = np.empty(len(pieces))
+    th0 = np.empty(len(pieces))
+    x, y, th = start.x, start.y, start.yaw
+    for k, piece in enumerate(pieces):
+        x0[k], y0[k], th0[k] = x, y, th
+        dx, dy, dth = _advance(th, piece.curvature, piece.length)
+        x, y, th = x + dx, y + dy, th + dth
+    count = int(math.floor(total / step + 1e-9))
+    s = step * np.arange(count + 1)
+    if total - s[-1] > 1e-9:
+        s = np.append(s, total)
+    k = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, len(pieces) - 1)
+    ds = s - s0[k]
+    kappa = curvature[k]
+    theta = th0[k] + kappa * ds
+    straight = kappa == 0.0
+    safe = np.where(straight, 1.0, kappa)
+    px = x0[k] + np.where(straight, ds * np.cos(th0[k]), (np.sin(theta) - np.sin(th0[k])) / safe)
+    py = y0[k] + np.where(straight, ds * np.sin(th0[k]), (np.cos(th0[k]) - np.cos(theta)) / safe)
+    return np.stack((px, py), axis=1), theta, s
+
+
+def _advance(heading: float, curvature: float, length: float) -> tuple[float, float, float]:
+    if curvature == 0.0:
+        return length * math.cos(heading), length * math.sin(heading), 0.0
+    turn = curvature * length
+    return (
+        (math.sin(heading + turn) - math.sin(heading)) / curvature,
+        (math.cos(heading) - math.cos(heading + turn)) / curvature,
+        turn,
+    )
+
+
+def lane_lines(
+    points: FloatArray, headings: FloatArray, lane_width: float
+) -> tuple[FloatArray, FloatArray]:
+    """The left and right line, offset +-lane_width/2 along the centreline's normals."""
+    normal = np.stack((-np.sin(headings), np.cos(headings)), axis=1)
+    half = lane_width / 2
+    return points + half * normal, points - half * normal
+
+
+def _rounded(points: FloatArray) -> tuple[tuple[float, float], ...]:
+    return tuple((float(x), float(y)) for x, y in np.round(points, _DECIMALS))
+
+
+def _r(value: float) -> float:
+    return round(float(value), _DECIMALS)
+
+
+def lane_course(
+    name: str,
+    pieces: Sequence[Piece],
+    *,
+    lane_width: float = 3.0,
+    line_width: float = 0.076,
+    sample_step: float = 0.25,
+    obstacles: Sequence[Obstacle] = (),
+    potholes: Sequence[Pothole] = (),
+    leader: Leader | None = None,
+    description: str = "",
+    goal_tolerance: float = 1.0,
+    time_limit: float = 300.0,
+) -> Course:
+    """A course whose route is the centreline of ``pieces`` and whose lines bound it."""
+    points, headings, _ = sample_centreline(pieces, sample_step)
+    left, right = lane_lines(points, headings, lane_width)
+    route = _rounded(points)
+    return Course(
+        name=name,
+        description=description,
+        route=route,
+        lines=(_rounded(left), _rounded(right)),
+        start=Pose2D(route[0][0], route[0][1], float(headings[0])),
+        obstacles=tuple(obstacles),
+        potholes=tuple(potholes),
+        leader=leader,
+        line_width=line_width,
+        goal_tolerance=goal_tolerance,
+        time_limit=time_limit,
+    )
+
+
+# --- passability -----------------------------------------------------------------------
+
+
+def lateral_interval(
+    thing: Obstacle | Pothole, origin: tuple[float, float], normal: tuple[float, float]
+) -> tuple[float, float]:
+    """The extent ``(lo, hi)`` of ``thing`` along ``normal`` from ``origin`` (a cross-section).
+
+    A wall's extent covers all its segments.
+    """
+    nx, ny = normal
+    if isinstance(thing, Barrel | Pothole):
+        d = (thing.x - origin[0]) * nx + (thing.y - origin[1]) * ny
+        return d - thing.radius, d + thing.radius
+    if isinstance(thing, Box):
+        boxes = ((thing.x, thing.y, thing.length / 2, thing.width / 2, thing.yaw),)
+    else:
+        boxes = thing.segment_boxes()
+    lo, hi = math.inf, -math.inf
+    for cx, cy, hl, hw, yaw in boxes:
+        d = (cx - origin[0]) * nx + (cy - origin[1]) * ny
+        c, s = math.cos(yaw), math.sin(yaw)
+        half = hl * abs(c * nx + s * ny) + hw * abs(-s * nx + c * ny)
+        lo, hi = min(lo, d - half), max(hi, d + half)
+    return lo, hi
+
+
+def largest_gap(intervals: Sequence[tuple[float, float]], lo: float, hi: float) -> float:
+    """Length of the longest stretch of ``[lo, hi]`` that no interval covers."""
+    best = 0.0
+    cursor = lo
+    for a, b in sorted(intervals):
+        if a > cursor:
+            best = max(best, min(a, hi) - cursor)
+        cursor = max(cursor, b)
+        if cursor >= hi:
+            return best
+    return max(best, hi - cursor)
+
+
+def cross_section_gap(
+    things: Sequence[Obstacle | Pothole],
+    origin: tuple[float, float],
+    heading: float,
+    lane_width: float,
+    line_width: float,
+) -> float:
+    """Largest free lateral gap [m] between the paint's inner edges and ``things``.
+
+    The cross-section passes through ``origin`` square to ``heading``; each thing blocks
+    its whole extent across the lane, wherever it stands along it (conservative).
+    """
+    normal = (-math.sin(heading), math.cos(heading))
+    inner = lane_width / 2 - line_width / 2
+    intervals = [lateral_interval(t, origin, normal) for t in things]
+    return largest_gap(intervals, -inner, inner)
+
+
+# --- the generators ---------------------------------------------------------------------
+
+
+class CourseGenerator(Protocol):
+    """Builds one course from a random generator and parameters."""
+
+    @property
+    def default_params(self) -> GeneratorParams:
+        """The parameters this kind uses when the caller gives none."""
+        ...
+
+    def generate(self, rng: np.random.Generator, params: GeneratorParams, name: str) -> Course:
+        """Draw a course; all randomness from ``rng``, in a fixed order."""
+        ...
+
+
+GENERATORS: Registry[CourseGenerator] = Registry("course generator")
+
+
+def random_pieces(rng: np.random.Generator, params: GeneratorParams, length: float) -> list[Piece]:
+    """A lead-in straight, then random straights and arcs, cut to ``length`` in total."""
+    bound = math.radians(params.max_heading_deg)
+    pieces = [Piece(min(params.lead_in, length))]
+    total = pieces[0].length
+    heading = 0.0
+    while total < length - 1e-9:
+        kind = rng.random()
+        radius = rng.uniform(params.min_radius, params.max_radius)
+        turn = math.radians(rng.uniform(params.min_turn_deg, params.max_turn_deg))
+        sign = 1.0 if rng.random() < 0.5 else -1.0
+        straight = rng.uniform(params.min_straight, params.max_straight)
+        if kind < params.straight_fraction:
+            piece = Piece(straight)
+        else:
+            if abs(heading + sign * turn) > bound:
+                sign = -sign
+            if abs(heading + sign * turn) > bound:
+                turn = bound - sign * heading
+            piece = Piece(radius * turn, sign / radius) if turn > 1e-6 else Piece(straight)
+        if total + piece.length > length:
+            piece = Piece(length - total, piece.curvature)
+        heading += piece.curvature * piece.length
+        pieces.append(piece)
+        total += piece.length
+    return pieces
+
+
+def _time_limit(params: GeneratorParams, length: float) -> float:
+    return float(math.ceil(max(params.min_time_limit, length / params.min_mean_speed)))
+
+
+def _group_stations(
+    rng: np.random.Generator, params: GeneratorParams, length: float
+) -> list[float]:
+    """Arc lengths of the obstacle cross-sections: spaced min_spacing..max_spacing apart."""
+    stations = []
+    s = params.lead_in + rng.uniform(0.0, params.max_spacing - params.min_spacing)
+    while s <= length - params.lead_out:
+        stations.append(s)
+        s += rng.uniform(params.min_spacing, params.max_spacing)
+    return stations
+
+
+def _place_group(
+    rng: np.random.Generator,
+    params: GeneratorParams,
+    draw: _GroupDraw,
+    origin: tuple[float, float],
+    heading: float,
+) -> list[Obstacle | Pothole]:
+    """Draw a group until it leaves the required gap (or give up: an empty group)."""
+    for _ in range(_TRIES):
+        group = draw(rng, params, origin, heading)
+        gap = cross_section_gap(group, origin, heading, params.lane_width, params.line_width)
+        if gap >= params.required_gap + _GAP_SLACK and not _overlapping(group):
+            return group
+    return []
+
+
+class _GroupDraw(Protocol):
+    def __call__(
+        self,
+        rng: np.random.Generator,
+        params: GeneratorParams,
+        origin: tuple[float, float],
+        heading: float,
+    ) -> list[Obstacle | Pothole]: ...
+
+
+def _overlapping(group: Sequence[Obstacle | Pothole]) -> bool:
+    """Whether any two things of a group overlap (by their bounding circles)."""
+    circles = []
+    for thing in group:
+        if isinstance(thing, Barrel | Pothole):
+            circles.append((thing.x, thing.y, thing.radius))
+        elif isinstance(thing, Box):
+            circles.append((thing.x, thing.y, math.hypot(thing.length, thing.width) / 2))
+    return any(
+        math.hypot(a[0] - b[0], a[1] - b[1]) < a[2] + b[2]
+        for i, a in enumerate(circles)
+        for b in circles[i + 1 :]
+    )
+
+
+def _at(origin: tuple[float, float], heading: float, lateral: float) -> tuple[float, float]:
+    return (
+        _r(origin[0] - lateral * math.sin(heading)),
+        _r(origin[1] + lateral * math.cos(heading)),
+    )
+
+
+def _barrel_group(
+    rng: np.random.Generator, params: GeneratorParams, origin: tuple[float, float], heading: float
+) -> list[Obstacle | Pothole]:
+    """One barrel, a pair side by side, or a pothole, anywhere across the lane."""
+    reach = params.lane_width / 2 - 0.1
+    kind = rng.random()
+    first = rng.uniform(-reach, reach)
+    second = rng.uniform(-reach, reach)
+    if kind < params.pothole_fraction:
+        # Potholes are painted inside the lane, clear of the lines.
+        inner = params.lane_width / 2 - params.line_width / 2 - params.pothole_radius
+        x, y = _at(origin, heading, first / reach * inner)
+        return [Pothole(x, y, params.pothole_radius)]
+    count = 2 if kind < params.pothole_fraction + params.pair_fraction else 1
+    group: list[Obstacle | Pothole] = []
+    for lateral in (first, second)[:count]:
+        x, y = _at(origin, heading, lateral)
+        group.append(Barrel(x, y, params.barrel_radius, params.barrel_height))
+    return group
+
+
+def _box_group(
+    rng: np.random.Generator, params: GeneratorParams, origin: tuple[float, float], heading: float
+) -> list[Obstacle | Pothole]:
+    """One to ``max_boxes_per_group`` boxes of debris, any size, yaw and height."""
+    count = int(rng.integers(1, params.max_boxes_per_group + 1))
+    reach = params.lane_width / 2 - 0.2
+    group: list[Obstacle | Pothole] = []
+    for _ in range(count):
+        lateral = rng.uniform(-reach, reach)
+        length = rng.uniform(params.box_min_size, params.box_max_size)
+        width = rng.uniform(params.box_min_size, params.box_max_size)
+        yaw = heading + rng.uniform(-math.pi / 2, math.pi / 2)
+        height = rng.uniform(params.box_min_height, params.box_max_height)
+        x, y = _at(origin, heading, lateral)
+        group.append(Box(x, y, _r(length), _r(width), _r(yaw), _r(height)))
+    return group
+
+
+def _obstacle_course(
+    rng: np.random.Generator, params: GeneratorParams, name: str, kind: str, draw: _GroupDraw
+) -> Course:
+    length = rng.uniform(params.min_length, params.max_length)
+    pieces = random_pieces(rng, params, length)
+    bare = lane_course(
+        name,
+        pieces,
+        lane_width=params.lane_width,
+        line_width=params.line_width,
+        sample_step=params.sample_step,
+    )
+    track = RouteTrack(bare.route)
+    obstacles: list[Obstacle] = []
+    potholes: list[Pothole] = []
+    for s in _group_stations(rng, params, track.length):
+        origin, heading = track.pose_at(s)
+        for thing in _place_group(rng, params, draw, origin, heading):
+            if isinstance(thing, Pothole):
+                potholes.append(thing)
+            else:
+                obstacles.append(thing)
+    description = (
+        f"generated '{kind}' course: {track.length:.1f} m, {len(obstacles)} obstacles, "
+        f"{len(potholes)} potholes"
+    )
+    return dataclasses.replace(
+        bare,
+        obstacles=tuple(obstacles),
+        potholes=tuple(potholes),
+        description=description,
+        goal_tolerance=params.goal_tolerance,
+        time_limit=_time_limit(params, track.length),
+    )
+
+
+class AutonomousGenerator:
+    """IGVC autonomous challenge: a 3 m lane with barrels and potholes."""
+
+    default_params = GeneratorParams()
+
+    def generate(self, rng: np.random.Generator, params: GeneratorParams, name: str) -> Course:
+        """Draw the lane, then a barrel, a pair of barrels or a pothole at each station."""
+        return _obstacle_course(rng, params, name, "autonomous", _barrel_group)
+
+
+class DebrisGenerator:
+    """IGVC road debris: a wider, gentler road with groups of small boxes."""
+
+    default_params = GeneratorParams(lane_width=4.0, min_radius=10.0, max_radius=40.0)
+
+    def generate(self, rng: np.random.Generator, params: GeneratorParams, name: str) -> Course:
+        """Draw the road, then a group of boxes at each station."""
+        return _obstacle_course(rng, params, name, "debris", _box_group)
+
+
+class LeaderGenerator:
+    """IGVC follow the leader: a clear lane and a leader driving its centreline."""
+
+    default_params = GeneratorParams(min_radius=8.0)
+
+    def generate(self, rng: np.random.Generator, params: GeneratorParams, name: str) -> Course:
+        """Draw the lane; the leader starts ``leader_start`` along it and overruns the goal."""
+        length = rng.uniform(params.min_length, params.max_length)
+        pieces = random_pieces(rng, params, length)
+        pieces.append(Piece(params.leader_overrun))
+        points, _, s = sample_centreline(pieces, params.sample_step)
+        path = np.vstack(
+            (
+                np.interp(params.leader_start, s, points[:, 0]),
+                np.interp(params.leader_start, s, points[:, 1]),
+            )
+        ).T
+        path = np.vstack((path, points[s > params.leader_start]))
+        leader = Leader(
+            _rounded(path),
+            speed=params.leader_speed,
+            radius=params.leader_radius,
+            follow_distance=params.follow_distance,
+        )
+        course = lane_course(
+            name,
+            pieces[:-1],
+            lane_width=params.lane_width,
+            line_width=params.line_width,
+            sample_step=params.sample_step,
+            leader=leader,
+            description=f"generated 'leader' course: {length:.1f} m, leader at "
+            f"{params.leader_speed:g} m/s",
+            goal_tolerance=params.goal_tolerance,
+            time_limit=_time_limit(params, length),
+        )
+        return course
+
+
+GENERATORS.register("autonomous")(AutonomousGenerator())
+GENERATORS.register("debris")(DebrisGenerator())
+GENERATORS.register("leader")(LeaderGenerator())
+
+
+def generator_kinds() -> list[str]:
+    """The registered generator kinds, sorted."""
+    return GENERATORS.names()
+
+
+def generate_course(
+    kind: str,
+    seed: int,
+    *,
+    length: float | None = None,
+    params: GeneratorParams | None = None,
+    name: str | None = None,
+) -> Course:
+    """Generate a course of ``kind`` (``autonomous``, ``debris``, ``leader``) from ``seed``.
+
+    Args:
+        kind: a registered generator kind (see :func:`generator_kinds`).
+        seed: a non-negative integer; the same seed gives the same course.
+        length: the route length [m], overriding the kind's [min_length, max_length].
+        params: overrides the kind's default parameters (``length`` still applies).
+        name: the course's name; default ``"<kind>-<seed>"``.
+
+    Raises:
+        navigator.registry.RegistryError: ``kind`` is not registered (the message lists
+            the known kinds).
+        ValueError: a bad seed, length or parameter set.
+    """
+    generator = GENERATORS.get(kind)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        msg = f"seed must be a non-negative integer, got {seed!r}"
+        raise ValueError(msg)
+    chosen = params if params is not None else generator.default_params
+    if length is not None:
+        chosen = dataclasses.replace(chosen, min_length=length, max_length=length)
+    rng = np.random.default_rng(int(seed))
+    return generator.generate(rng, chosen, name if name is not None else f"{kind}-{seed}")

@@ -1,0 +1,286 @@
+"""The judge: decides at each physics step whether, and how, a run ends (course-format.md).
+
+The rules, checked in this order; the first that holds ends the run:
+
+1. ``collision``: the footprint rectangle overlaps (or touches) an obstacle or the leader.
+2. ``pothole``: a wheel contact point (either drive wheel, or the caster) is in a pothole.
+3. ``out_of_lane``: a drive wheel's contact point is within ``line_width / 2`` of a line.
+4. ``finished``: base_link is within ``goal_tolerance`` of the route's last point.
+5. ``stuck``: progress grew by less than 0.5 m over the last 20 s.
+6. ``timeout``: simulated time reached ``time_limit``.
+
+Progress is the arc length of the route point closest to base_link, searched only within
+``progress_window`` metres of arc length of the previous progress, so that a route which
+doubles back is not short-cut onto its other leg. Touching counts as contact everywhere
+(``<=``): a rule is meant to hold as soon as the two things meet.
+
+The judge runs at the physics rate (>= 100 Hz of simulated time), so the per-step work is
+kept small: obstacles are tested in one vectorised call each (boxes only where their
+bounding circles could be near), line segments through a bucket grid, and the route only
+inside the progress window.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from navigator.config import VehicleParams
+from navigator.sim.course import Course
+from navigator.sim.shapes import (
+    Footprint,
+    LeaderTrack,
+    RouteTrack,
+    SegmentGrid,
+    course_solids,
+    footprint_box_distance,
+    footprint_circle_distance,
+)
+from navigator.types import Pose2D
+
+# Simulated times are sums of a physics step; compare them with this slack so that a time
+# limit of 300 s is reached at the step that lands on 300 s, not one step later.
+_TIME_SLACK = 1e-9
+
+
+class Outcome(StrEnum):
+    """How a run ended (``summary.json``'s ``outcome``; run-summary.md)."""
+
+    FINISHED = "finished"
+    COLLISION = "collision"
+    POTHOLE = "pothole"
+    OUT_OF_LANE = "out_of_lane"
+    STUCK = "stuck"
+    TIMEOUT = "timeout"
+    ERROR = "error"
+
+
+@dataclass(frozen=True, slots=True)
+class JudgeParams:
+    """The judge's thresholds; the defaults are the spec's and should not need changing."""
+
+    stuck_window: float = 20.0  # [s]
+    stuck_min_progress: float = 0.5  # [m] progress needed within stuck_window
+    progress_window: float = 5.0  # [m] arc length searched either side of the last progress
+
+    def __post_init__(self) -> None:
+        for name in ("stuck_window", "stuck_min_progress", "progress_window"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                msg = f"JudgeParams.{name} must be finite and > 0, got {value!r}"
+                raise ValueError(msg)
+
+
+class Judge:
+    """Watches one run on one course; call :meth:`step` once per physics step.
+
+    Args:
+        course: the course being driven.
+        vehicle: footprint and wheel geometry (``track``, ``caster_offset``).
+        params: thresholds (the spec's by default).
+    """
+
+    def __init__(
+        self,
+        course: Course,
+        vehicle: VehicleParams | None = None,
+        params: JudgeParams | None = None,
+    ) -> None:
+        self.course = course
+        self.vehicle = vehicle if vehicle is not None else VehicleParams()
+        self.params = params if params is not None else JudgeParams()
+        self.footprint = Footprint.of(self.vehicle)
+        solids = course_solids(course)
+        self._circles = solids.circles
+        self._circle_source = solids.circle_source
+        self._boxes = solids.boxes
+        self._box_source = solids.box_source
+        self._box_bound = solids.box_bound
+        self._leader = LeaderTrack(course.leader) if course.leader is not None else None
+        self._potholes = np.array(
+            [(p.x, p.y, p.radius) for p in course.potholes], dtype=np.float64
+        ).reshape(-1, 3)
+        self._lines = SegmentGrid(course.lines, reach=course.line_width / 2 + 1e-6)
+        self._route = RouteTrack(course.route)
+        self._goal = course.goal
+        # Progress starts where the start pose projects near the route's beginning.
+        self._progress, _ = self._route.project(
+            course.start.x, course.start.y, 0.0, self.params.progress_window
+        )
+        self._history: deque[tuple[float, float]] = deque()
+        self._min_clearance = math.inf
+        self._outcome: Outcome | None = None
+        self._detail = ""
+        self._time = 0.0
+
+    # --- what the closed loop reads -----------------------------------------------------
+
+    @property
+    def progress_m(self) -> float:
+        """Progress [m] along the route so far: the run's score when it ends."""
+        return self._progress
+
+    @property
+    def min_clearance_m(self) -> float:
+        """Smallest footprint-to-obstacle distance [m] seen (0 on contact; inf if none).
+
+        The leader is not an obstacle here (its distance is the follower's business).
+        """
+        return self._min_clearance
+
+    @property
+    def route_length_m(self) -> float:
+        """Length of the route [m]."""
+        return self._route.length
+
+    @property
+    def outcome(self) -> Outcome | None:
+        """How the run ended, or None while it goes on."""
+        return self._outcome
+
+    @property
+    def detail(self) -> str:
+        """One line for people saying what ended the run ("" while it goes on)."""
+        return self._detail
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s] of the last step."""
+        return self._time
+
+    def wheel_points(self, pose: Pose2D) -> tuple[tuple[float, float], ...]:
+        """World contact points of the left wheel, the right wheel and the caster."""
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        half = self.vehicle.track / 2
+        back = self.vehicle.caster_offset
+        return (
+            (pose.x - s * half, pose.y + c * half),
+            (pose.x + s * half, pose.y - c * half),
+            (pose.x - c * back, pose.y - s * back),
+        )
+
+    # --- one physics step ----------------------------------------------------------------
+
+    def step(self, t: float, pose: Pose2D) -> Outcome | None:
+        """Judge the vehicle at ``pose`` at simulated time ``t`` [s].
+
+        Returns:
+            The outcome if the run ends at this step, else None. After the run has ended,
+            every further call returns that same outcome and changes nothing.
+        """
+        if self._outcome is not None:
+            return self._outcome
+        if not (math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.yaw)):
+            return self._end(Outcome.ERROR, f"the vehicle pose is not finite: {pose}")
+        self._time = t
+        window = self.params.progress_window
+        self._progress, _ = self._route.project(
+            pose.x, pose.y, self._progress - window, self._progress + window
+        )
+        outcome = (
+            self._collision(t, pose)
+            or self._pothole(pose)
+            or self._out_of_lane(pose)
+            or self._finished(pose)
+            or self._stuck(t)
+        )
+        if outcome is not None:
+            return outcome
+        if t >= self.course.time_limit - _TIME_SLACK:
+            return self._end(Outcome.TIMEOUT, f"time limit {self.course.time_limit:g} s reached")
+        return None
+
+    def _end(self, outcome: Outcome, detail: str) -> Outcome:
+        self._outcome = outcome
+        self._detail = detail
+        return outcome
+
+    def _collision(self, t: float, pose: Pose2D) -> Outcome | None:
+        hit: str | None = None
+        if self._circles.shape[0]:
+            gaps = footprint_circle_distance(self.footprint, pose, self._circles)
+            k = int(np.argmin(gaps))
+            self._min_clearance = min(self._min_clearance, max(float(gaps[k]), 0.0))
+            if gaps[k] <= 0.0:
+                hit = f"obstacles[{self._circle_source[k]}] (barrel)"
+        if hit is None and self._boxes.shape[0]:
+            hit = self._box_collision(pose)
+        if hit is None and self._leader is not None:
+            lx, ly = self._leader.position(t)
+            leader = np.array([[lx, ly, self._leader.leader.radius]])
+            if footprint_circle_distance(self.footprint, pose, leader)[0] <= 0.0:
+                hit = f"the leader at ({lx:.2f}, {ly:.2f})"
+        if hit is None:
+            return None
+        return self._end(Outcome.COLLISION, f"footprint hit {hit}")
+
+    def _box_collision(self, pose: Pose2D) -> str | None:
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        cx = pose.x + c * self.footprint.centre_x
+        cy = pose.y + s * self.footprint.centre_x
+        # A lower bound on each gap from the bounding circles: only boxes that could be in
+        # contact, or closer than the clearance seen so far, need the exact test.
+        lower = (
+            np.hypot(self._boxes[:, 0] - cx, self._boxes[:, 1] - cy)
+            - self._box_bound
+            - self.footprint.bound
+        )
+        near = np.flatnonzero(lower < self._min_clearance)
+        if near.size == 0:
+            return None
+        gaps = footprint_box_distance(self.footprint, pose, self._boxes[near])
+        k = int(np.argmin(gaps))
+        self._min_clearance = min(self._min_clearance, float(gaps[k]))
+        if gaps[k] <= 0.0:
+            source = int(self._box_source[near[k]])
+            return f"obstacles[{source}] ({self.course.obstacles[source].kind})"
+        return None
+
+    def _pothole(self, pose: Pose2D) -> Outcome | None:
+        if self._potholes.shape[0] == 0:
+            return None
+        wheels = np.array(self.wheel_points(pose))
+        dx = wheels[:, None, 0] - self._potholes[None, :, 0]
+        dy = wheels[:, None, 1] - self._potholes[None, :, 1]
+        inside = dx * dx + dy * dy <= self._potholes[None, :, 2] ** 2
+        if not inside.any():
+            return None
+        wheel, pothole = np.argwhere(inside)[0]
+        names = ("left wheel", "right wheel", "caster")
+        return self._end(Outcome.POTHOLE, f"{names[wheel]} in potholes[{pothole}]")
+
+    def _out_of_lane(self, pose: Pose2D) -> Outcome | None:
+        if self._lines.starts.shape[0] == 0:
+            return None
+        wheels = np.array(self.wheel_points(pose)[:2])
+        distance = self._lines.nearest_distance(wheels)
+        touching = np.flatnonzero(distance <= self.course.line_width / 2)
+        if touching.size == 0:
+            return None
+        side = ("left", "right")[int(touching[0])]
+        return self._end(Outcome.OUT_OF_LANE, f"{side} wheel on a line")
+
+    def _finished(self, pose: Pose2D) -> Outcome | None:
+        distance = math.hypot(pose.x - self._goal[0], pose.y - self._goal[1])
+        if distance > self.course.goal_tolerance:
+            return None
+        return self._end(Outcome.FINISHED, f"reached the goal ({distance:.2f} m from it)")
+
+    def _stuck(self, t: float) -> Outcome | None:
+        window = self.params.stuck_window
+        history = self._history
+        history.append((t, self._progress))
+        # Keep the newest sample at or before t - window at the front: it is "20 s ago".
+        while len(history) >= 2 and history[1][0] <= t - window + _TIME_SLACK:
+            history.popleft()
+        then, progress_then = history[0]
+        if t - then < window - _TIME_SLACK:
+            return None
+        gained = self._progress - progress_then
+        if gained >= self.params.stuck_min_progress:
+            return None
+        return self._end(Outcome.STUCK, f"progress grew {gained:.2f} m in the last {window:g} s")
