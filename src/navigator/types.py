@@ -274,6 +274,7 @@ class EvidenceGrid:
             object.__setattr__(self, name, array)
         for name in ("evidence", "coverage"):
             array = arrays[name]
-            if not bool(np.all((array >= 0.0) & (array <= 1.0))):
+            # min/max propagate NaN, so NaN fails too
+            if not (array.min() >= 0.0 and array.max() <= 1.0):
                 msg = f"EvidenceGrid.{name} must lie in [0, 1] (NaN is not allowed)"
                 raise ValueError(msg)

@@ -34,7 +34,9 @@ def test_eq1_hand_values() -> None:
     assert pod_from_distance(0.0, 1.0, params) == pytest.approx(1.0)
     assert pod_from_distance(2.0, 0.5, params) == pytest.approx(0.3)
     assert pod_from_distance(5.0, 1.0, params) == 0.0
-    assert pod_from_distance(7.0, 1.0, params) == 0.0  # beyond the look-ahead: nothing, not negative
+    assert (
+        pod_from_distance(7.0, 1.0, params) == 0.0
+    )  # beyond the look-ahead: nothing, not negative
     scaled = VfhParams(pod_scale=2.0, look_ahead=4.0)
     assert pod_from_distance(1.0, 1.0, scaled) == pytest.approx(2.0 * 0.75)
 
@@ -42,9 +44,9 @@ def test_eq1_hand_values() -> None:
 @given(st.floats(0.0, 5.0))
 def test_distance_from_pod_inverts_eq1(distance: float) -> None:
     params = VfhParams()
-    assert float(distance_from_pod(pod_from_distance(distance, 1.0, params), params)) == pytest.approx(
-        distance, abs=1e-12
-    )
+    assert float(
+        distance_from_pod(pod_from_distance(distance, 1.0, params), params)
+    ) == pytest.approx(distance, abs=1e-12)
 
 
 def test_default_layout_is_91_sectors_of_2_deg() -> None:
@@ -69,7 +71,7 @@ def test_lms_beams_fall_in_their_sectors_edges_shared() -> None:
     assert (table.starts[46], table.stops[46]) == (182, 187)
     assert (table.starts[0], table.stops[0]) == (0, 3)  # -90 deg: only the inner half exists
     assert (table.starts[90], table.stops[90]) == (358, 361)
-    assert not table.empty.any()
+    assert (table.stops > table.starts).all()
 
 
 def test_closest_reading_per_sector() -> None:

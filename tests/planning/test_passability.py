@@ -50,14 +50,20 @@ def test_required_half_opening_hand_values() -> None:
     assert math.degrees(half_opening_exact(1.0, POD_T, clearance, VFH)) == pytest.approx(
         math.degrees(math.asin(0.575 / 5.0))
     )
-    assert math.degrees(half_opening_exact(1.0, POD_T, clearance, VFH)) == pytest.approx(6.603, abs=1e-3)
+    assert math.degrees(half_opening_exact(1.0, POD_T, clearance, VFH)) == pytest.approx(
+        6.603, abs=1e-3
+    )
     # p = 0: at the threshold, 0.690 m
-    assert math.degrees(half_opening_exact(0.0, POD_T, clearance, VFH)) == pytest.approx(56.44, abs=0.01)
+    assert math.degrees(half_opening_exact(0.0, POD_T, clearance, VFH)) == pytest.approx(
+        56.44, abs=0.01
+    )
     # p = 0.5: POD = 0.431, d = 5 (1 - 0.431) = 2.845 m
     assert math.degrees(half_opening_exact(0.5, POD_T, clearance, VFH)) == pytest.approx(
         math.degrees(math.asin(0.575 / (5.0 * (1.0 - POD_T / 2)))), abs=1e-9
     )
-    assert math.degrees(half_opening_exact(0.5, POD_T, clearance, VFH)) == pytest.approx(11.66, abs=0.01)
+    assert math.degrees(half_opening_exact(0.5, POD_T, clearance, VFH)) == pytest.approx(
+        11.66, abs=0.01
+    )
 
 
 @given(st.floats(0.0, 1.0))
@@ -88,8 +94,12 @@ def test_alley_exactly_at_the_required_opening() -> None:
     wall = 0.3
     required = 2 * TABLE.half_opening(wall)
     sectors = math.ceil((required - 2 * LAYOUT.half_width) / LAYOUT.step) + 1
-    wide_enough = close_narrow_alleys(wall_with_gap(wall, range(10, 10 + sectors)), LAYOUT, TABLE, 0.1)
-    too_narrow = close_narrow_alleys(wall_with_gap(wall, range(10, 9 + sectors)), LAYOUT, TABLE, 0.1)
+    wide_enough = close_narrow_alleys(
+        wall_with_gap(wall, range(10, 10 + sectors)), LAYOUT, TABLE, 0.1
+    )
+    too_narrow = close_narrow_alleys(
+        wall_with_gap(wall, range(10, 9 + sectors)), LAYOUT, TABLE, 0.1
+    )
     assert wide_enough.max() == 1.0
     assert too_narrow.max() == pytest.approx(wall)
 
@@ -149,7 +159,9 @@ def test_round_corners_hand_value() -> None:
     assert rounded[3] == pytest.approx((0.0 * 1 + 1.0 * 2 + 1.0 * 1) / 4)
     assert rounded[2] == 0.0  # a larger neighbour never raises a value
     assert rounded[4] == 1.0
-    assert rounded[6] == 1.0  # the window is cut at the edge, not padded with free space
+    assert rounded[6] == 1.0  # beyond the edge counts at the sector's own value
+    q = np.array([1.0, 0.0, 0.0])
+    assert round_corners(q, corner_kernel(3, 1))[0] == pytest.approx((1.0 * 1 + 1.0 * 2 + 0.0) / 4)
 
 
 @given(st.lists(st.floats(0.0, 1.0), min_size=91, max_size=91), st.integers(0, 6))

@@ -12,8 +12,9 @@ measured from the laser, as the paper does (section 4.1), so the threshold of eq
 relative to the laser too (:mod:`navigator.planning.passability`).
 
 The laser histogram takes, in each sector, the closest reading (paper, section 3.5); the
-beams that fall in each sector are found once per scan geometry, and the per-sector minimum
-is one ``numpy.minimum.reduceat`` over the scan. Sectors may overlap (width > step).
+beams that fall in each sector are found once per scan geometry (a beam range per sector),
+and the per-sector minimum is one compiled pass over those ranges. Sectors may overlap
+(width > step).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import LaserMount, VfhParams
-from navigator.types import BoolArray, FloatArray, IntArray, LaserScan, PolarHistogram
+from navigator.jit import compiled
+from navigator.types import FloatArray, IntArray, LaserScan, PolarHistogram
 
 # Beam angles are compared with sector edges with this slack, so that a beam lying exactly
 # on an edge (as every 4th LMS-200 beam does with 2-deg sectors) is counted in both sectors
@@ -90,17 +92,12 @@ def sector_layout(params: VfhParams) -> SectorLayout:
 class LaserSectorTable:
     """Which beams of a scan geometry fall in each sector: beams ``starts[k]:stops[k]``.
 
-    ``reduce_indices`` interleaves starts and stops for ``numpy.minimum.reduceat``;
-    ``empty`` marks sectors no beam reaches (their POD is 0: nothing is seen there).
+    A sector no beam reaches has ``starts[k] >= stops[k]``; its POD is 0 (nothing seen).
     """
 
     beam_count: int
-    angle_min: float
-    angle_increment: float
     starts: IntArray
     stops: IntArray
-    reduce_indices: IntArray
-    empty: BoolArray
 
 
 def laser_sector_table(
@@ -120,22 +117,9 @@ def laser_sector_table(
     upper = layout.centres + layout.half_width + _EDGE_SLACK_RAD
     starts = np.searchsorted(beam_angles, lower, side="left").astype(np.intp)
     stops = np.searchsorted(beam_angles, upper, side="right").astype(np.intp)
-    empty = stops <= starts
-    # reduceat needs every index < len; the scan gets one sentinel element (inf) appended,
-    # so index beam_count is valid. An empty sector's pair (s, s) would yield element s:
-    # it is overwritten through `empty`.
-    reduce_indices = np.empty(2 * layout.count, dtype=np.intp)
-    reduce_indices[0::2] = np.minimum(starts, beam_count)
-    reduce_indices[1::2] = np.minimum(np.maximum(stops, starts), beam_count)
-    return LaserSectorTable(
-        beam_count=beam_count,
-        angle_min=angle_min,
-        angle_increment=angle_increment,
-        starts=starts,
-        stops=stops,
-        reduce_indices=reduce_indices,
-        empty=empty,
-    )
+    starts.setflags(write=False)
+    stops.setflags(write=False)
+    return LaserSectorTable(beam_count, starts, stops)
 
 
 def closest_range_per_sector(scan: LaserScan, table: LaserSectorTable) -> FloatArray:
@@ -149,13 +133,19 @@ def closest_range_per_sector(scan: LaserScan, table: LaserSectorTable) -> FloatA
             f"scan has {scan.ranges.size} beams, the sector table was built for {table.beam_count}"
         )
         raise ValueError(msg)
-    ranges = np.empty(table.beam_count + 1)
-    ranges[:-1] = scan.ranges
-    ranges[-1] = np.inf
-    if scan.range_min > 0.0:
-        ranges[ranges < scan.range_min] = np.inf
-    closest: FloatArray = np.minimum.reduceat(ranges, table.reduce_indices)[0::2]
-    closest[table.empty] = np.inf
+    return _closest_per_sector(scan.ranges, table.starts, table.stops, scan.range_min)
+
+
+@compiled
+def _closest_per_sector(
+    ranges: FloatArray, starts: IntArray, stops: IntArray, range_min: float
+) -> FloatArray:
+    closest = np.full(starts.size, np.inf)
+    for k in range(starts.size):
+        for i in range(starts[k], stops[k]):
+            r = ranges[i]
+            if range_min <= r < closest[k]:
+                closest[k] = r
     return closest
 
 
@@ -164,7 +154,9 @@ def laser_histogram(
 ) -> PolarHistogram:
     """The laser VFH: eq. 1 (e = 1) of the closest reading in each sector (section 3.5)."""
     closest = closest_range_per_sector(scan, table)
-    return PolarHistogram(layout.centres, pod_from_distance(closest, 1.0, params))
+    # eq. 1 with e = 1, as pod_from_distance, in three array operations: this is per scan
+    pod = np.maximum(params.pod_scale - (params.pod_scale / params.look_ahead) * closest, 0.0)
+    return PolarHistogram(layout.centres, pod)
 
 
 def fuse_histograms(*histograms: PolarHistogram) -> PolarHistogram:

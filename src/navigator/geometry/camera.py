@@ -305,7 +305,9 @@ def camera_from_params(params: CameraParams, base_dir: Path | None = None) -> Pi
     return PinholeCamera(params.camera_id, intrinsics, camera2base)
 
 
-def rig_from_params(rig: CameraRigParams, base_dir: Path | None = None) -> tuple[PinholeCamera, ...]:
+def rig_from_params(
+    rig: CameraRigParams, base_dir: Path | None = None
+) -> tuple[PinholeCamera, ...]:
     """The enabled cameras of the rig, left first."""
     cameras = tuple(
         camera_from_params(params, base_dir) for params in (rig.left, rig.right) if params.enabled
@@ -406,7 +408,9 @@ def _numbers(data: Mapping[str, Any], key: str, path: Path) -> list[float]:
     return [float(v) for v in values]
 
 
-def _matrix(data: Mapping[str, Any], key: str, rows: int, cols: int, path: Path) -> list[list[float]]:
+def _matrix(
+    data: Mapping[str, Any], key: str, rows: int, cols: int, path: Path
+) -> list[list[float]]:
     if key not in data:
         msg = f"{path}: missing key '{key}'"
         raise CalibrationError(msg)

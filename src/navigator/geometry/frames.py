@@ -73,7 +73,10 @@ class RigidTransform:
         if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(translation))):
             msg = "a rigid transform must be finite"
             raise ValueError(msg)
-        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) < 0:
+        if (
+            not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9)
+            or np.linalg.det(rotation) < 0
+        ):
             msg = "rotation must be orthonormal with determinant +1"
             raise ValueError(msg)
         rotation.setflags(write=False)

@@ -254,12 +254,16 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
 
 
 def _unusable_status(sample_bgr: UInt8Array, params: VisionParams) -> CameraStatus | None:
-    darkest = sample_bgr.min(axis=1)
-    brightest = sample_bgr.max(axis=1)
-    count = sample_bgr.shape[0]
-    if np.count_nonzero(brightest < params.dark_value) >= params.max_unusable_fraction * count:
+    pixels = sample_bgr.reshape(1, -1, 3)
+    limit = params.max_unusable_fraction * pixels.shape[1]
+    dark = max(0, params.dark_value - 1)
+    if (
+        params.dark_value > 0
+        and cv2.countNonZero(cv2.inRange(pixels, (0, 0, 0), (dark, dark, dark))) >= limit
+    ):
         return CameraStatus.DARK
-    if np.count_nonzero(darkest >= params.saturated_value) >= params.max_unusable_fraction * count:
+    bright = params.saturated_value
+    if cv2.countNonZero(cv2.inRange(pixels, (bright, bright, bright), (255, 255, 255))) >= limit:
         return CameraStatus.SATURATED
     return None
 
@@ -275,23 +279,20 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
     value); their medians and IQR / 1.349 spreads are the model. With fewer candidates
     than ``params.min_grass_fraction`` the prior box itself stands in.
     """
-    hue = sample_hsv[:, 0]
-    saturation = sample_hsv[:, 1]
-    value = sample_hsv[:, 2]
-    candidates = (
-        (hue >= _hue_units(params.grass_hue_min_deg))
-        & (hue <= _hue_units(params.grass_hue_max_deg))
-        & (saturation >= params.grass_min_saturation)
-        & (value >= params.grass_min_value)
+    pixels = np.ascontiguousarray(sample_hsv, dtype=np.uint8).reshape(1, -1, 3)
+    low = (
+        math.ceil(_hue_units(params.grass_hue_min_deg)),
+        params.grass_min_saturation,
+        params.grass_min_value,
     )
-    count = int(np.count_nonzero(candidates))
-    fraction = count / max(1, hue.size)
+    high = (math.floor(_hue_units(params.grass_hue_max_deg)), 255, 255)
+    candidates = cv2.inRange(pixels, low, high)
+    count = cv2.countNonZero(candidates)
+    fraction = count / max(1, pixels.shape[1])
     if count == 0 or fraction < params.min_grass_fraction:
-        hue_mid = _hue_units(0.5 * (params.grass_hue_min_deg + params.grass_hue_max_deg))
-        hue_spread = _hue_units(0.25 * (params.grass_hue_max_deg - params.grass_hue_min_deg))
         return GrassModel(
-            hue_deg=2.0 * hue_mid,
-            hue_spread_deg=2.0 * hue_spread,
+            hue_deg=0.5 * (params.grass_hue_min_deg + params.grass_hue_max_deg),
+            hue_spread_deg=0.25 * (params.grass_hue_max_deg - params.grass_hue_min_deg),
             saturation=128.0,
             saturation_spread=32.0,
             value=128.0,
@@ -299,9 +300,13 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
             candidate_fraction=fraction,
             from_prior=True,
         )
-    h_med, h_spread = _median_spread(hue[candidates])
-    s_med, s_spread = _median_spread(saturation[candidates])
-    v_med, v_spread = _median_spread(value[candidates])
+    histograms = np.stack(
+        [
+            cv2.calcHist([pixels], [channel], candidates, [256], [0, 256]).ravel()
+            for channel in range(3)
+        ]
+    )
+    (h_med, s_med, v_med), (h_spread, s_spread, v_spread) = _median_spread(histograms)
     return GrassModel(
         hue_deg=2.0 * h_med,
         hue_spread_deg=2.0 * h_spread,
@@ -314,12 +319,20 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
     )
 
 
-def _median_spread(values: UInt8Array) -> tuple[float, float]:
-    """Median and IQR / 1.349 (the standard deviation of a normal) of 8-bit values."""
-    cumulative = np.cumsum(np.bincount(values, minlength=256))
-    total = cumulative[-1]
-    q25, q50, q75 = np.searchsorted(cumulative, np.array([0.25, 0.5, 0.75]) * total)
-    return float(q50), max(1.0, float(q75 - q25) / 1.349)
+_QUARTILES = np.array([0.25, 0.5, 0.75])
+
+
+def _median_spread(histograms: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Medians and IQR / 1.349 (a normal's standard deviation) of rows of 8-bit histograms.
+
+    A quantile q of a histogram is the first level whose cumulative count reaches q x total
+    (the lower quantile, as the values are whole levels).
+    """
+    cumulative = np.cumsum(histograms, axis=1)
+    targets = cumulative[:, -1:] * _QUARTILES  # (channels, 3)
+    levels = np.count_nonzero(cumulative[:, None, :] < targets[:, :, None], axis=2)
+    spread = np.maximum(1.0, (levels[:, 2] - levels[:, 0]) / 1.349)
+    return levels[:, 1].astype(np.float64), spread.astype(np.float64)
 
 
 @functools.lru_cache(maxsize=16)
@@ -341,7 +354,9 @@ def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Arr
     return lut_h, lut_s, lut_v
 
 
-def _frame_luts(grass: GrassModel, params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
+def _frame_luts(
+    grass: GrassModel, params: VisionParams
+) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
     """Per-channel tables: bit i of ``lut_h[h] & lut_s[s] & lut_v[v]`` is test i's verdict."""
     static_h, static_s, static_v = _static_luts(params)
     lut_h, lut_s, lut_v = static_h.copy(), static_s.copy(), static_v.copy()
@@ -461,18 +476,26 @@ def despeckle(evidence: Float32Array, cell_size: float, min_blob_area: float) ->
     """Remove 8-connected blobs of evidence whose marked ground area is below the limit.
 
     A blob's marked area is the sum over its cells of evidence x cell area [m^2], so a glare
-    spot counts by the ground it covers, however it straddles cells.
+    spot counts by the ground it covers, however it straddles cells. Returns the input
+    itself when nothing is removed.
     """
     if min_blob_area <= 0.0:
         return evidence
-    occupied = (evidence > 0.0).astype(np.uint8)
+    occupied = cv2.compare(evidence, 0.0, cv2.CMP_GT)
     count, labels = cv2.connectedComponents(occupied, connectivity=8)
     if count <= 1:
         return evidence
-    areas = np.bincount(labels.ravel(), weights=evidence.ravel(), minlength=count)
-    keep = areas * (cell_size * cell_size) >= min_blob_area
-    keep[0] = False
-    return np.asarray(evidence * keep[labels], dtype=np.float32)
+    # evidence is sparse: work on the occupied cells only
+    cells = np.flatnonzero(occupied)
+    blob_of_cell = labels.ravel()[cells]
+    areas = np.bincount(blob_of_cell, weights=evidence.ravel()[cells], minlength=count)
+    small = areas * (cell_size * cell_size) < min_blob_area
+    small[0] = False
+    if not small.any():
+        return evidence
+    cleaned = evidence.copy()
+    cleaned.ravel()[cells[small[blob_of_cell]]] = 0.0
+    return cleaned
 
 
 # --- the pipeline ----------------------------------------------------------------------------
@@ -553,7 +576,9 @@ class VisionPipeline:
             CalibrationError: a camera's calibration file cannot be used.
             GridConfigError: the grid extents are not whole cells.
         """
-        return cls(rig_from_params(rig, base_dir), grid_from_params(grid), vision, grid.min_coverage)
+        return cls(
+            rig_from_params(rig, base_dir), grid_from_params(grid), vision, grid.min_coverage
+        )
 
     @property
     def camera_ids(self) -> tuple[str, ...]:
@@ -694,7 +719,9 @@ class VisionPipeline:
             stamp = max((frame.stamp for frame in by_id.values()), default=0.0)
         grid = self.evidence_grid(fine, usable, stamp)
         reports = tuple(
-            CameraReport(i, out.segmentation.status, out.segmentation.grass, out.segmentation.marked_fraction)
+            CameraReport(
+                i, out.segmentation.status, out.segmentation.grass, out.segmentation.marked_fraction
+            )
             for i, out in zip(ids, outputs, strict=True)
         )
         masks = None
@@ -705,4 +732,3 @@ class VisionPipeline:
                 if out.segmentation.mask is not None
             }
         return VisionResult(grid, reports, masks)
-

@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import NavigatorConfig, SteeringParams
-from navigator.fusion.vfh import SectorLayout, distance_from_pod, sector_layout
-from navigator.planning.base import PLANNERS
+from navigator.fusion.vfh import SectorLayout, sector_layout
+from navigator.planning.base import PLANNERS, Alley
 from navigator.planning.passability import (
     OpeningTable,
     close_narrow_alleys,
@@ -49,26 +49,10 @@ from navigator.planning.passability import (
     round_corners,
     threshold_pod,
 )
-from navigator.types import FloatArray, PolarHistogram, SteeringCommand
+from navigator.jit import compiled
+from navigator.types import FloatArray, IntArray, PolarHistogram, SteeringCommand
 
 _TIE_TOLERANCE = 1e-12
-
-
-@dataclass(frozen=True, slots=True)
-class Alley:
-    """A run of sectors ``start..end`` (inclusive) found by the steering selection."""
-
-    start: int
-    end: int
-    start_angle: float  # [rad] centre of the rightmost sector
-    end_angle: float  # [rad] centre of the leftmost sector
-    centroid: float  # [rad] passability-weighted mean bearing
-    mean_passability: float
-
-    @property
-    def width(self) -> int:
-        """Number of sectors."""
-        return self.end - self.start + 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,102 +64,176 @@ class AlleywayResult:
     closed: FloatArray  # after closing too-narrow alleys
     filtered: FloatArray  # ... and rounding the corners
     scaled: FloatArray  # ... and orientation scaling: what the selection sees
-    alleys: tuple[Alley, ...]  # in search order: centre, then left outwards, then right
+    alley_set: AlleySet  # every alley, in search order: centre, left outwards, right outwards
+    centres: FloatArray  # [rad] the sector centres
     chosen: Alley | None
     tie_broken: bool  # the winner tied exactly with another alley (a symmetric scene)
+    alley_passability: float  # the chosen alley's mean filtered passability (0 if none)
+    corridor_passability: float  # the corridor cap on speed (module docstring)
     command: SteeringCommand
     heading: float  # [rad] bearing steered to (the chosen alley's centroid)
-    reason: str
+
+    @property
+    def alleys(self) -> tuple[Alley, ...]:
+        """Every alley as a value (made on demand: not per cycle)."""
+        return tuple(self.alley_set.alley(i, self.centres) for i in range(self.alley_set.lo.size))
+
+    @property
+    def reason(self) -> str:
+        """What was chosen, or why the vehicle stops (made on demand: not per cycle)."""
+        chosen = self.chosen
+        if chosen is None:
+            return "stop: no free alley (every sector is blocked)"
+        text = (
+            f"alley {math.degrees(chosen.start_angle):+.0f}.."
+            f"{math.degrees(chosen.end_angle):+.0f} deg, mean passability "
+            f"{chosen.mean_passability:.2f}, steer {math.degrees(self.heading):+.1f} deg"
+        )
+        if self.corridor_passability < self.alley_passability:
+            text += f"; slowed to passability {self.corridor_passability:.2f} by an obstacle ahead"
+        return text
 
 
-_Run = tuple[int, int, float, float]  # first and last sector (walk order), mass, moment
+@dataclass(frozen=True, slots=True)
+class AlleySet:
+    """The alleys of one cycle as arrays, in search order (centre, leftwards, rightwards)."""
 
+    lo: IntArray  # rightmost sector
+    hi: IntArray  # leftmost sector
+    centroid: FloatArray  # [rad]
+    mean_passability: FloatArray
 
-def _walk_outwards(
-    values: list[float], moments: list[float], indices: range, params: SteeringParams
-) -> list[_Run]:
-    """Cut the sectors ``indices`` (walked from the centre outwards) into runs (section 4.3).
-
-    A run ends before a blocked sector, a derivative discontinuity (a step above
-    ``jump_limit``) or a drift of more than ``drift_limit`` from the run's first value.
-    Each run carries its passability mass and first moment of bearing (``moments`` is
-    passability x bearing per sector), summed in walk
-    order: the mirrored walk sums the same numbers in the same order, so a mirrored scene
-    gives exactly mirrored alleys.
-    """
-    jump, drift, blocked = params.jump_limit, params.drift_limit, params.free_passability
-    runs: list[_Run] = []
-    start = last = -1
-    origin = previous = mass = moment = 0.0
-    for k in indices:  # the hot loop of the planner: plain comparisons, no calls
-        value = values[k]
-        if value <= blocked:
-            if start >= 0:
-                runs.append((start, last, mass, moment))
-                start = -1
-            continue
-        if start >= 0:
-            step = value - previous
-            change = value - origin
-            if step > jump or step < -jump or change > drift or change < -drift:
-                runs.append((start, last, mass, moment))
-                start, origin, mass, moment = k, value, value, moments[k]
-            else:
-                mass += value
-                moment += moments[k]
-        else:
-            start, origin, mass, moment = k, value, value, moments[k]
-        last, previous = k, value
-    if start >= 0:
-        runs.append((start, last, mass, moment))
-    return runs
+    def alley(self, i: int, centres: FloatArray) -> Alley:
+        """Alley ``i`` as a value."""
+        lo, hi = int(self.lo[i]), int(self.hi[i])
+        return Alley(
+            lo,
+            hi,
+            float(centres[lo]),
+            float(centres[hi]),
+            float(self.centroid[i]),
+            float(self.mean_passability[i]),
+        )
 
 
 def find_alleys(
     scaled: FloatArray, centres: FloatArray, centre: int, params: SteeringParams
-) -> list[Alley]:
+) -> AlleySet:
     """Search the scaled passability for alleys from the centre, left and right (4.3).
 
     The two walks start at the centre sector; where it is free, their first runs are the
     two halves of the centre alley, which grows both ways from the centre's value.
-    Returned in search order: the centre alley, then leftwards, then rightwards.
     """
-    values: list[float] = scaled.tolist()
-    angles: list[float] = centres.tolist()
-    moments: list[float] = (scaled * centres).tolist()
-    lefts = _walk_outwards(values, moments, range(centre, len(values)), params)
-    rights = _walk_outwards(values, moments, range(centre, -1, -1), params)
-    runs: list[tuple[int, int, float, float]] = []  # lo, hi, mass, moment
-    if values[centre] > params.free_passability:
-        (_, hi, mass_l, moment_l), (_, lo, mass_r, moment_r) = lefts.pop(0), rights.pop(0)
-        centre_value = values[centre]
-        runs.append(
-            (
-                lo,
-                hi,
-                mass_l + mass_r - centre_value,
-                moment_l + moment_r - moments[centre],
-            )
-        )
-    runs.extend(lefts)
-    runs.extend((hi, lo, mass, moment) for lo, hi, mass, moment in rights)
-    return [
-        Alley(lo, hi, angles[lo], angles[hi], moment / mass, mass / (hi - lo + 1))
-        for lo, hi, mass, moment in runs
-    ]
+    scaled = np.ascontiguousarray(scaled, dtype=np.float64)
+    lo, hi, mass, moment = _find_alleys(
+        scaled,
+        scaled * centres,
+        centre,
+        params.jump_limit,
+        params.drift_limit,
+        params.free_passability,
+    )
+    return AlleySet(lo, hi, moment / mass, mass / (hi - lo + 1))
 
 
-def choose_alley(alleys: list[Alley]) -> tuple[Alley | None, bool]:
-    """The alley of largest mean passability; ties as the module docstring says."""
-    if not alleys:
-        return None, False
-    best = max(alleys, key=lambda a: a.mean_passability)
-    tied = [a for a in alleys if best.mean_passability - a.mean_passability <= _TIE_TOLERANCE]
+@compiled
+def _find_alleys(
+    values: FloatArray,
+    moments: FloatArray,
+    centre: int,
+    jump: float,
+    drift: float,
+    blocked: float,
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    # Walk outwards from the centre, left (+1) then right (-1). A run ends before a
+    # blocked sector, a step above `jump` (a derivative discontinuity) or a drift of more
+    # than `drift` from the run's first value. Each run carries its passability mass and
+    # first moment of bearing (`moments` = passability x bearing), summed in walk order:
+    # a mirrored scene sums the same numbers in the same order, so its alleys mirror exactly.
+    n = values.size
+    first = np.empty(n + 1, np.int64)
+    final = np.empty(n + 1, np.int64)
+    mass = np.empty(n + 1)
+    moment = np.empty(n + 1)
+    count = 0
+    for direction in (1, -1):
+        start = -1
+        last = -1
+        origin = 0.0
+        previous = 0.0
+        k = centre
+        while 0 <= k < n:
+            value = values[k]
+            if start >= 0 and (
+                value <= blocked or abs(value - previous) > jump or abs(value - origin) > drift
+            ):
+                count += 1
+                start = -1
+            if value > blocked:
+                if start < 0:
+                    start = k
+                    origin = value
+                    first[count] = k
+                    mass[count] = 0.0
+                    moment[count] = 0.0
+                mass[count] += value
+                moment[count] += moments[k]
+                final[count] = k
+                previous = value
+            k += direction
+        if start >= 0:
+            count += 1
+        if direction == 1:
+            lefts = count
+    # In search order: the centre alley (both walks' first runs), left runs, right runs;
+    # as sector ranges lo..hi.
+    lo = np.empty(count, np.int64)
+    hi = np.empty(count, np.int64)
+    out_mass = np.empty(count)
+    out_moment = np.empty(count)
+    j = 0
+    skip_left = 0
+    skip_right = lefts
+    if values[centre] > blocked:
+        lo[0] = final[lefts]
+        hi[0] = final[0]
+        out_mass[0] = mass[0] + mass[lefts] - values[centre]
+        out_moment[0] = moment[0] + moment[lefts] - moments[centre]
+        j = 1
+        skip_left = 1
+        skip_right = lefts + 1
+    for i in range(skip_left, lefts):
+        lo[j] = first[i]
+        hi[j] = final[i]
+        out_mass[j] = mass[i]
+        out_moment[j] = moment[i]
+        j += 1
+    for i in range(skip_right, count):
+        lo[j] = final[i]
+        hi[j] = first[i]
+        out_mass[j] = mass[i]
+        out_moment[j] = moment[i]
+        j += 1
+    return lo[:j], hi[:j], out_mass[:j], out_moment[:j]
+
+
+def choose_alley(alleys: AlleySet) -> tuple[int, bool]:
+    """Index of the alley of largest mean passability (-1: none), and whether it was a tie.
+
+    Exact ties (within 1e-12, as a mirrored scene gives) go to the alley whose centroid is
+    nearer straight ahead, then to the left (the larger centroid).
+    """
+    means: list[float] = alleys.mean_passability.tolist()
+    if not means:
+        return -1, False
+    best = max(means)
+    tied = [i for i, m in enumerate(means) if best - m <= _TIE_TOLERANCE]
     if len(tied) == 1:
-        return best, False
-    nearest = min(abs(a.centroid) for a in tied)
-    tied = [a for a in tied if abs(a.centroid) - nearest <= _TIE_TOLERANCE]
-    return max(tied, key=lambda a: a.centroid), len(tied) > 1
+        return tied[0], False
+    centroids: list[float] = alleys.centroid.tolist()
+    nearest = min(abs(centroids[i]) for i in tied)
+    tied = [i for i in tied if abs(centroids[i]) - nearest <= _TIE_TOLERANCE]
+    return max(tied, key=centroids.__getitem__), len(tied) > 1
 
 
 class AlleywayPlanner:
@@ -195,63 +253,61 @@ class AlleywayPlanner:
         self.gains = orientation_gains(self.layout, config.passability)
         self.corners = corner_kernel(self.layout.count, config.passability.corner_half_width)
         self._centre = int(np.argmin(np.abs(self.layout.centres)))
-        steering = config.steering
-        self._top_speed = min(steering.max_speed, config.vehicle.max_speed)
-        self._sin_bearing = np.sin(np.abs(self.layout.centres))
-        self._corridor = config.vehicle.width / 2.0
+        self._top_speed = min(config.steering.max_speed, config.vehicle.max_speed)
+        # Corridor cap: an obstacle at distance d in sector k is in the forward corridor
+        # when d sin|theta_k| < W / 2; with d from eq. 1 inverted, that is when the POD
+        # exceeds k (1 - W / (2 L sin|theta_k|)), a per-sector bound computed once.
+        vfh = config.vfh
+        with np.errstate(divide="ignore"):
+            reach = (config.vehicle.width / 2.0) / (
+                vfh.look_ahead * np.sin(np.abs(self.layout.centres))
+            )
+        self._corridor_pod = vfh.pod_scale * (1.0 - np.minimum(reach, 1.0))
 
     def plan(self, histogram: PolarHistogram) -> AlleywayResult:
         """Run section 4 on one fused histogram."""
-        if histogram.values.shape != self.layout.centres.shape:
-            msg = f"histogram has {histogram.values.size} sectors, the planner {self.layout.count}"
+        pod = histogram.values
+        if pod.shape != self.layout.centres.shape:
+            msg = f"histogram has {pod.size} sectors, the planner {self.layout.count}"
             raise ValueError(msg)
-        raw = passability_from_pod(histogram.values, self.pod_threshold)
+        raw = passability_from_pod(pod, self.pod_threshold)
         closed = close_narrow_alleys(
             raw, self.layout, self.openings, self.config.passability.edge_jump
         )
         filtered = round_corners(closed, self.corners)
         scaled = filtered * self.gains
-        steering, vfh = self.config.steering, self.config.vfh
+        steering = self.config.steering
         alleys = find_alleys(scaled, self.layout.centres, self._centre, steering)
-        chosen, tie = choose_alley(alleys)
+        index, tie = choose_alley(alleys)
+        chosen = None if index < 0 else alleys.alley(index, self.layout.centres)
+        corridor = float(np.min(raw, where=pod > self._corridor_pod, initial=1.0))
         if chosen is None:
             command = SteeringCommand(0.0, 0.0)
-            heading = 0.0
-            reason = "stop: no free alley (every sector is blocked)"
+            heading = alley_passability = 0.0
         else:
             heading = chosen.centroid
-            turn = max(
-                -steering.max_turn_rate, min(steering.max_turn_rate, steering.turn_gain * heading)
-            )
-            alley_passability = float(filtered[chosen.start : chosen.end + 1].mean())
-            in_corridor = (
-                distance_from_pod(histogram.values, vfh) * self._sin_bearing < self._corridor
-            )
-            corridor = float(raw[in_corridor].min()) if in_corridor.any() else 1.0
+            limit = steering.max_turn_rate
+            turn = max(-limit, min(limit, steering.turn_gain * heading))
+            alley_passability = float(filtered[chosen.start : chosen.end + 1].sum()) / chosen.width
             passability = min(alley_passability, corridor)
             speed = steering.min_speed + (self._top_speed - steering.min_speed) * passability
             command = SteeringCommand(
                 min(speed, self._top_speed) if passability > 0.0 else 0.0, turn
             )
-            reason = (
-                f"alley {math.degrees(chosen.start_angle):+.0f}.."
-                f"{math.degrees(chosen.end_angle):+.0f} deg, mean passability "
-                f"{chosen.mean_passability:.2f}, steer {math.degrees(heading):+.1f} deg"
-            )
-            if corridor < alley_passability:
-                reason += f"; slowed to passability {corridor:.2f} by an obstacle ahead"
         return AlleywayResult(
-            pod=histogram.values,
+            pod=pod,
             raw=raw,
             closed=closed,
             filtered=filtered,
             scaled=scaled,
-            alleys=tuple(alleys),
+            alley_set=alleys,
+            centres=self.layout.centres,
             chosen=chosen,
             tie_broken=tie,
+            alley_passability=alley_passability,
+            corridor_passability=corridor,
             command=command,
             heading=heading,
-            reason=reason,
         )
 
 

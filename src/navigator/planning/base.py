@@ -8,15 +8,63 @@ precomputes what it needs (tables, gains) once, at start-up.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 from navigator.config import NavigatorConfig
+from navigator.fusion.vfh import SectorLayout
 from navigator.registry import Registry
-from navigator.types import PolarHistogram, SteeringCommand
+from navigator.types import FloatArray, PolarHistogram, SteeringCommand
+
+
+@dataclass(frozen=True, slots=True)
+class Alley:
+    """A run of sectors ``start..end`` (inclusive) that a planner considered."""
+
+    start: int
+    end: int
+    start_angle: float  # [rad] centre of the rightmost sector
+    end_angle: float  # [rad] centre of the leftmost sector
+    centroid: float  # [rad] passability-weighted mean bearing
+    mean_passability: float
+
+    @property
+    def width(self) -> int:
+        """Number of sectors."""
+        return self.end - self.start + 1
 
 
 class PlanResult(Protocol):
-    """What every planner returns: the command, the heading it steers to, and why."""
+    """What every planner returns: the command, the heading it steers to, and why.
+
+    Also the per-sector stages that plots and logs show: the POD the planner was given and
+    its passability raw (eq. 2), filtered, and scaled (what the selection saw).
+    """
+
+    @property
+    def pod(self) -> FloatArray:
+        """The fused histogram the planner was given."""
+        ...
+
+    @property
+    def raw(self) -> FloatArray:
+        """Passability by eq. 2."""
+        ...
+
+    @property
+    def filtered(self) -> FloatArray:
+        """Passability after the planner's filters."""
+        ...
+
+    @property
+    def scaled(self) -> FloatArray:
+        """Passability as the selection saw it."""
+        ...
+
+    @property
+    def chosen(self) -> Alley | None:
+        """The alley steered into; None when the planner stops for want of one."""
+        ...
 
     @property
     def command(self) -> SteeringCommand:
@@ -36,6 +84,11 @@ class PlanResult(Protocol):
 
 class Planner(Protocol):
     """Plans one cycle from a fused histogram; holds no state between cycles."""
+
+    @property
+    def layout(self) -> SectorLayout:
+        """The sector layout the planner expects its histograms in."""
+        ...
 
     def plan(self, histogram: PolarHistogram) -> PlanResult:
         """Decide speed and turning rate for this histogram."""

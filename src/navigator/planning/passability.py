@@ -41,10 +41,10 @@ joins that neighbour, and the search runs again on the result, so a narrow gap n
 wide one is judged as part of the wider alley it now belongs to. At the edges of the field
 of view, where nothing is known beyond, a missing wall is taken at the alley's own level.
 
-**Rounding the corners.** Each sector becomes a weighted mean over a window of neighbours in
-which any neighbour larger than the sector counts at the sector's own value: only smaller
-adjacent values shade it (section 4.2), so passability falls off towards obstacle edges and
-never rises.
+**Rounding the corners.** Each sector becomes a weighted mean over a triangular window of
+neighbours in which any neighbour larger than the sector (or beyond the field of view)
+counts at the sector's own value: only smaller adjacent values shade it (section 4.2), so
+passability falls off towards obstacle edges and never rises.
 
 **Orientation scaling.** Passabilities are scaled by a gain that falls linearly from 1 at
 straight ahead to ``edge_scale`` at +-90 deg: a cost on large steering angles that biases
@@ -60,6 +60,7 @@ import numpy as np
 
 from navigator.config import LaserMount, PassabilityParams, VehicleParams, VfhParams
 from navigator.fusion.vfh import SectorLayout, distance_from_pod, pod_from_distance
+from navigator.jit import compiled
 from navigator.types import FloatArray, IntArray
 
 # Openings and half openings are sums of rounded angles: compare them with this slack so
@@ -90,19 +91,20 @@ def threshold_pod(
 
 def passability_from_pod(pod: FloatArray, pod_threshold: float) -> FloatArray:
     """Eq. 2, clipped to [0, 1]: 1 where nothing is seen, 0 at and above the threshold."""
-    return np.minimum(np.maximum((pod_threshold - pod) / pod_threshold, 0.0), 1.0)
+    passability = np.maximum(1.0 - pod * (1.0 / pod_threshold), 0.0)
+    return np.minimum(passability, 1.0, out=passability)  # POD < 0 is not made, but be safe
 
 
 @dataclass(frozen=True, slots=True)
 class OpeningTable:
     """The required half opening h(p) [rad] tabulated over p in [0, 1] (section 4.2)."""
 
-    half_openings: tuple[float, ...]
+    lut: FloatArray  # h(i / (size - 1)) for i = 0 .. size - 1; decreasing in p
 
     def half_opening(self, passability: float) -> float:
         """h(p), rounding p down to the table's grid (the conservative side)."""
-        last = len(self.half_openings) - 1
-        return self.half_openings[min(last, max(0, int(passability * last)))]
+        last = self.lut.size - 1
+        return float(self.lut[min(last, max(0, int(passability * last)))])
 
 
 def half_opening_exact(
@@ -123,7 +125,9 @@ def opening_table(
     pod_t = threshold_pod(vehicle, laser, vfh, params)
     clearance = vehicle.width / 2.0 + params.side_clearance
     levels = np.linspace(0.0, 1.0, params.opening_lut_size)
-    return OpeningTable(tuple(half_opening_exact(float(p), pod_t, clearance, vfh) for p in levels))
+    lut = np.array([half_opening_exact(float(p), pod_t, clearance, vfh) for p in levels])
+    lut.setflags(write=False)
+    return OpeningTable(lut)
 
 
 def close_narrow_alleys(
@@ -135,59 +139,108 @@ def close_narrow_alleys(
     ``edge_jump``) that stand higher than the obstacle on each side. A narrow one is
     lowered to the passability of its higher wall, where it joins that neighbour; the
     joined segment and its neighbours are checked again, until every remaining alley is
-    wide enough. Segments live in a doubly linked list, so each closing costs O(1) list
-    work plus one slice of the histogram.
+    wide enough.
     """
+    return _close_narrow_alleys(
+        np.ascontiguousarray(passability, dtype=np.float64),
+        layout.step,
+        2.0 * layout.half_width,
+        table.lut,
+        edge_jump,
+    )
+
+
+@compiled
+def _close_narrow_alleys(
+    passability: FloatArray, step: float, sector_width: float, lut: FloatArray, edge_jump: float
+) -> FloatArray:
+    # Segments between discontinuities live in a doubly linked list (prev / nxt), each
+    # with its first and last sector's value; a closing lowers one segment and joins it to
+    # the neighbour it then meets without a discontinuity (always at least one: it is
+    # lowered to a wall's value), so there are fewer closings than segments.
     closed = passability.copy()
     n = closed.size
-    cuts = (np.flatnonzero(np.abs(closed[1:] - closed[:-1]) > edge_jump) + 1).tolist()
-    if not cuts:
+    lo = np.empty(n, np.int64)
+    hi = np.empty(n, np.int64)
+    count = 0
+    lo[0] = 0
+    for k in range(1, n):
+        if abs(closed[k] - closed[k - 1]) > edge_jump:
+            hi[count] = k - 1
+            count += 1
+            lo[count] = k
+    hi[count] = n - 1
+    count += 1
+    if count == 1:
         return closed  # one smooth alley across the whole field of view
-    values: list[float] = closed.tolist()
-    lo = [0, *cuts]
-    hi = [c - 1 for c in cuts] + [n - 1]
-    first = [values[i] for i in lo]
-    last = [values[i] for i in hi]
-    count = len(lo)
-    prev = list(range(-1, count - 1))
-    nxt = [*range(1, count), -1]
-    alive = [True] * count
-    step, sector_width = layout.step, 2.0 * layout.half_width
-    half_opening = table.half_opening
-    pending = list(range(count - 1, -1, -1))  # a stack, so the scan starts at the right
-
-    def merge(left: int, right: int) -> int:
-        """Join segment ``right`` into ``left``; returns ``left``."""
-        hi[left], last[left] = hi[right], last[right]
-        nxt[left] = nxt[right]
-        if nxt[right] >= 0:
-            prev[nxt[right]] = left
-        alive[right] = False
-        return left
-
-    while pending:
-        i = pending.pop()
+    first = np.empty(count)
+    last = np.empty(count)
+    prev = np.empty(count, np.int64)
+    nxt = np.empty(count, np.int64)
+    alive = np.ones(count, np.bool_)
+    for i in range(count):
+        first[i] = closed[lo[i]]
+        last[i] = closed[hi[i]]
+        prev[i] = i - 1
+        nxt[i] = i + 1
+    nxt[count - 1] = -1
+    top = lut.size - 1  # h(p) = lut[int(p * top)]: p in [0, 1] rounded down (conservative)
+    widest_needed = 2.0 * lut[0]  # no alley wider than this is ever too narrow
+    pending = np.empty(4 * count + 4, np.int64)
+    waiting = 0
+    for i in range(count):  # only alleys (segments above both walls) can be closed
+        if (i == 0 or last[i - 1] < first[i]) and (i == count - 1 or first[i + 1] < last[i]):
+            pending[waiting] = i
+            waiting += 1
+    while waiting > 0:
+        waiting -= 1
+        i = pending[waiting]
         if not alive[i]:
             continue
-        left, right = prev[i], nxt[i]
+        left = prev[i]
+        right = nxt[i]
         if left < 0 and right < 0:
-            break  # a single segment: nothing bounds it
+            break  # one segment is left: nothing bounds it
         # A missing wall (the edge of the field of view) is taken at the alley's level.
         wall_lo = last[left] if left >= 0 else first[i]
         wall_hi = first[right] if right >= 0 else last[i]
         if wall_lo > first[i] or wall_hi > last[i]:
             continue  # a slope or an obstacle, not an alley between two lower walls
         opening = (hi[i] - lo[i]) * step + sector_width  # the coverage of its sectors
-        if opening + _OPENING_SLACK_RAD >= half_opening(wall_lo) + half_opening(wall_hi):
+        if opening >= widest_needed:
+            continue
+        if opening + _OPENING_SLACK_RAD >= lut[int(wall_lo * top)] + lut[int(wall_hi * top)]:
             continue
         level = max(wall_lo if left >= 0 else -1.0, wall_hi if right >= 0 else -1.0)
-        np.minimum(closed[lo[i] : hi[i] + 1], level, out=closed[lo[i] : hi[i] + 1])
-        first[i], last[i] = min(first[i], level), min(last[i], level)
+        for k in range(lo[i], hi[i] + 1):
+            closed[k] = min(closed[k], level)
+        first[i] = min(first[i], level)
+        last[i] = min(last[i], level)
         if left >= 0 and abs(first[i] - last[left]) <= edge_jump:
-            i = merge(left, i)
+            hi[left] = hi[i]
+            last[left] = last[i]
+            nxt[left] = right
+            alive[i] = False
+            if right >= 0:
+                prev[right] = left
+            i = left
+        right = nxt[i]
         if right >= 0 and abs(first[right] - last[i]) <= edge_jump:
-            i = merge(i, right)
-        pending.extend(k for k in (prev[i], nxt[i], i) if k >= 0)
+            after = nxt[right]
+            hi[i] = hi[right]
+            last[i] = last[right]
+            nxt[i] = after
+            alive[right] = False
+            if after >= 0:
+                prev[after] = i
+        pending[waiting] = i
+        waiting += 1
+        if prev[i] >= 0:
+            pending[waiting] = prev[i]
+            waiting += 1
+        if nxt[i] >= 0:
+            pending[waiting] = nxt[i]
+            waiting += 1
     return closed
 
 
@@ -195,25 +248,25 @@ def close_narrow_alleys(
 class CornerKernel:
     """Neighbour indices and weights of the corner-rounding filter, built once."""
 
-    neighbours: IntArray  # (sectors, window) sector indices, clipped at the edges
-    weights: FloatArray  # (sectors, window) triangular weights, 0 beyond the field of view
+    neighbours: IntArray  # (sectors, window) sector indices; beyond an edge, the sector itself
+    weights: FloatArray  # (window,) triangular weights summing to 1
 
 
 def corner_kernel(sector_count: int, half_width: int) -> CornerKernel:
     """The corner-rounding window: triangular, ``2 half_width + 1`` sectors wide.
 
-    At the edges of the field of view the window is cut (and renormalised) rather than
-    padded with free space.
+    Beyond the edges of the field of view nothing is known; a neighbour there counts at
+    the sector's own value, so it neither shades nor raises the sector.
     """
     if half_width < 0:
         msg = f"passability.corner_half_width must be >= 0, got {half_width}"
         raise ValueError(msg)
     offsets = np.arange(-half_width, half_width + 1)
-    index = np.arange(sector_count)[:, None] + offsets[None, :]
-    inside = (index >= 0) & (index < sector_count)
-    weights = np.where(inside, (half_width + 1.0) - np.abs(offsets)[None, :], 0.0)
-    weights /= weights.sum(axis=1, keepdims=True)
-    neighbours = np.clip(index, 0, sector_count - 1)
+    own = np.arange(sector_count)[:, None]
+    index = own + offsets[None, :]
+    neighbours = np.where((index >= 0) & (index < sector_count), index, own)
+    weights = (half_width + 1.0) - np.abs(offsets).astype(np.float64)
+    weights /= weights.sum()
     neighbours.setflags(write=False)
     weights.setflags(write=False)
     return CornerKernel(neighbours, weights)
@@ -225,7 +278,7 @@ def round_corners(passability: FloatArray, kernel: CornerKernel) -> FloatArray:
     A neighbour larger than the sector counts at the sector's own value, so no value rises.
     """
     shaded = np.minimum(passability[kernel.neighbours], passability[:, None])
-    rounded: FloatArray = np.einsum("ij,ij->i", shaded, kernel.weights)
+    rounded: FloatArray = shaded @ kernel.weights
     return rounded
 
 

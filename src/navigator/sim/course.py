@@ -46,6 +46,11 @@ from navigator.types import Pose2D
 
 FORMAT = "navigator-course/1"
 
+# libyaml's C parser and emitter, where PyYAML was built with it: a generated course has
+# thousands of points, which the pure-Python ones take about a second to read and write.
+_YamlLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_YamlDumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
 Point = tuple[float, float]
 Polyline = tuple[Point, ...]
 
@@ -114,9 +119,7 @@ def _polyline(points: Iterable[Iterable[object]], key: str, min_points: int = 2)
 
 def polyline_length(points: Sequence[Point]) -> float:
     """Total length [m] of a polyline."""
-    return sum(
-        math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(points)
-    )
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(points))
 
 
 Rectangle = tuple[float, float, float, float, float]  # cx, cy, half_length, half_width, yaw
@@ -259,6 +262,15 @@ def _join(prefix: str, key: str) -> str:
     return f"{prefix}{key}" if key.startswith("[") else f"{prefix}.{key}"
 
 
+def _items(items: Iterable[object], key: str, wanted: Any, what: str) -> tuple[Any, ...]:  # noqa: ANN401 -- a class or a union of classes
+    result = tuple(items)
+    for i, item in enumerate(result):
+        if not isinstance(item, wanted):
+            msg = f"must be {what}, got {type(item).__name__}"
+            raise CourseError(msg, key=f"{key}[{i}]")
+    return result
+
+
 @dataclass(frozen=True, slots=True)
 class Course:
     """One course: everything the simulator and the judge need (course-format.md, v1)."""
@@ -277,6 +289,30 @@ class Course:
     format: str = FORMAT
 
     def __post_init__(self) -> None:
+        self._check_text()
+        route = _polyline(self.route, "route")
+        if polyline_length(route) <= 0.0:
+            msg = "must have a positive length (its points are all the same)"
+            raise CourseError(msg, key="route")
+        object.__setattr__(self, "route", route)
+        lines = tuple(_polyline(line, f"lines[{i}]") for i, line in enumerate(self.lines))
+        object.__setattr__(self, "lines", lines)
+        object.__setattr__(
+            self,
+            "obstacles",
+            _items(self.obstacles, "obstacles", Barrel | Box | Wall, "a Barrel, Box or Wall"),
+        )
+        object.__setattr__(
+            self, "potholes", _items(self.potholes, "potholes", Pothole, "a Pothole")
+        )
+        if self.leader is not None and not isinstance(self.leader, Leader):
+            msg = f"must be a Leader or None, got {type(self.leader).__name__}"
+            raise CourseError(msg, key="leader")
+        for name in ("line_width", "goal_tolerance", "time_limit"):
+            object.__setattr__(self, name, _positive(getattr(self, name), name))
+        self._check_start()
+
+    def _check_text(self) -> None:
         if self.format != FORMAT:
             msg = f"must be exactly {FORMAT!r}, got {self.format!r}"
             raise CourseError(msg, key="format")
@@ -286,36 +322,14 @@ class Course:
         if not isinstance(self.description, str):
             msg = f"must be a string, got {self.description!r}"
             raise CourseError(msg, key="description")
-        route = _polyline(self.route, "route")
-        if polyline_length(route) <= 0.0:
-            msg = "must have a positive length (its points are all the same)"
-            raise CourseError(msg, key="route")
-        object.__setattr__(self, "route", route)
-        lines = tuple(_polyline(line, f"lines[{i}]") for i, line in enumerate(self.lines))
-        object.__setattr__(self, "lines", lines)
-        obstacles = tuple(self.obstacles)
-        for i, obstacle in enumerate(obstacles):
-            if not isinstance(obstacle, Barrel | Box | Wall):
-                msg = f"must be a Barrel, Box or Wall, got {type(obstacle).__name__}"
-                raise CourseError(msg, key=f"obstacles[{i}]")
-        object.__setattr__(self, "obstacles", obstacles)
-        potholes = tuple(self.potholes)
-        for i, pothole in enumerate(potholes):
-            if not isinstance(pothole, Pothole):
-                msg = f"must be a Pothole, got {type(pothole).__name__}"
-                raise CourseError(msg, key=f"potholes[{i}]")
-        object.__setattr__(self, "potholes", potholes)
+
+    def _check_start(self) -> None:
         if not isinstance(self.start, Pose2D):
             msg = f"must be a Pose2D, got {type(self.start).__name__}"
             raise CourseError(msg, key="start")
         for axis in ("x", "y", "yaw"):
             _number(getattr(self.start, axis), f"start.{axis}")
-        if self.leader is not None and not isinstance(self.leader, Leader):
-            msg = f"must be a Leader or None, got {type(self.leader).__name__}"
-            raise CourseError(msg, key="leader")
-        for name in ("line_width", "goal_tolerance", "time_limit"):
-            object.__setattr__(self, name, _positive(getattr(self, name), name))
-        for i, obstacle in enumerate(obstacles):
+        for i, obstacle in enumerate(self.obstacles):
             if obstacle.contains(self.start.x, self.start.y):
                 msg = (
                     f"base_link ({self.start.x}, {self.start.y}) is inside obstacles[{i}] "
@@ -396,7 +410,7 @@ class _Reader:
             if not isinstance(name, str):
                 self.fail(key_node, path, f"keys must be strings, got {name!r}")
             if name not in known:
-                self.fail(key_node, path, f"unknown key '{name}'{_nearest_hint(name, known)}")
+                self.fail(key_node, path, f"unknown key{_nearest_hint(name, known)}")
             if name in entries:
                 self.fail(key_node, path, "key given twice")
             entries[name] = (key_node, value_node)
@@ -490,7 +504,7 @@ class _Reader:
             self.fail(
                 node,
                 f"{key}.kind",
-                f"missing required key 'kind' (one of {', '.join(OBSTACLE_KINDS)})",
+                f"missing required key (one of {', '.join(OBSTACLE_KINDS)})",
             )
         kind = self.scalar(kind_node)
         if not isinstance(kind, str) or kind not in OBSTACLE_KINDS:
@@ -571,7 +585,7 @@ def load_course(path: Path | str) -> Course:
         msg = f"cannot read course file: {error}"
         raise CourseError(msg, where=str(path)) from error
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_YamlLoader)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"{path}:{mark.line + 1}" if mark is not None else str(path)
@@ -649,8 +663,9 @@ def course_to_mapping(course: Course) -> dict[str, Any]:
 
 def course_to_yaml(course: Course) -> str:
     """The text of the course file; floats are written with ``repr`` so they load back exactly."""
-    return yaml.safe_dump(
+    return yaml.dump(
         course_to_mapping(course),
+        Dumper=_YamlDumper,
         sort_keys=False,
         default_flow_style=None,
         allow_unicode=True,

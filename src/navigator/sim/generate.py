@@ -34,7 +34,7 @@ from typing import Protocol
 import numpy as np
 
 from navigator.registry import Registry
-from navigator.sim.course import Barrel, Box, Course, Leader, Obstacle, Pothole, Wall
+from navigator.sim.course import Barrel, Box, Course, Leader, Obstacle, Pothole, Rectangle
 from navigator.sim.shapes import RouteTrack
 from navigator.types import FloatArray, Pose2D
 
@@ -160,23 +160,24 @@ def sample_centreline(
     y0 = np.empty(len(pieces))
     th0 = np.empty(len(pieces))
     x, y, th = start.x, start.y, start.yaw
-    for k, piece in enumerate(pieces):
-        x0[k], y0[k], th0[k] = x, y, th
+    for i, piece in enumerate(pieces):
+        x0[i], y0[i], th0[i] = x, y, th
         dx, dy, dth = _advance(th, piece.curvature, piece.length)
         x, y, th = x + dx, y + dy, th + dth
-    count = int(math.floor(total / step + 1e-9))
+    count = math.floor(total / step + 1e-9)
     s = step * np.arange(count + 1)
     if total - s[-1] > 1e-9:
         s = np.append(s, total)
     k = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, len(pieces) - 1)
     ds = s - s0[k]
     kappa = curvature[k]
-    theta = th0[k] + kappa * ds
+    theta: FloatArray = th0[k] + kappa * ds
     straight = kappa == 0.0
     safe = np.where(straight, 1.0, kappa)
     px = x0[k] + np.where(straight, ds * np.cos(th0[k]), (np.sin(theta) - np.sin(th0[k])) / safe)
     py = y0[k] + np.where(straight, ds * np.sin(th0[k]), (np.cos(th0[k]) - np.cos(theta)) / safe)
-    return np.stack((px, py), axis=1), theta, s
+    points: FloatArray = np.stack((px, py), axis=1).astype(np.float64)
+    return points, theta, s.astype(np.float64)
 
 
 def _advance(heading: float, curvature: float, length: float) -> tuple[float, float, float]:
@@ -255,7 +256,9 @@ def lateral_interval(
         d = (thing.x - origin[0]) * nx + (thing.y - origin[1]) * ny
         return d - thing.radius, d + thing.radius
     if isinstance(thing, Box):
-        boxes = ((thing.x, thing.y, thing.length / 2, thing.width / 2, thing.yaw),)
+        boxes: tuple[Rectangle, ...] = (
+            (thing.x, thing.y, thing.length / 2, thing.width / 2, thing.yaw),
+        )
     else:
         boxes = thing.segment_boxes()
     lo, hi = math.inf, -math.inf
@@ -471,7 +474,7 @@ def _obstacle_course(
             else:
                 obstacles.append(thing)
     description = (
-        f"generated '{kind}' course: {track.length:.1f} m, {len(obstacles)} obstacles, "
+        f"generated {kind} course: {track.length:.1f} m, {len(obstacles)} obstacles, "
         f"{len(potholes)} potholes"
     )
     return dataclasses.replace(
@@ -528,19 +531,18 @@ class LeaderGenerator:
             radius=params.leader_radius,
             follow_distance=params.follow_distance,
         )
-        course = lane_course(
+        return lane_course(
             name,
             pieces[:-1],
             lane_width=params.lane_width,
             line_width=params.line_width,
             sample_step=params.sample_step,
             leader=leader,
-            description=f"generated 'leader' course: {length:.1f} m, leader at "
+            description=f"generated leader course: {length:.1f} m, leader at "
             f"{params.leader_speed:g} m/s",
             goal_tolerance=params.goal_tolerance,
             time_limit=_time_limit(params, length),
         )
-        return course
 
 
 GENERATORS.register("autonomous")(AutonomousGenerator())

@@ -38,8 +38,8 @@ from navigator.sim.course import Course
 from navigator.sim.shapes import LeaderTrack, course_solids
 from navigator.types import FloatArray, LaserScan, Pose2D
 
-# A beam direction component below this is treated as this (same sign): the slab method
-# then sees the beam as parallel to that pair of box faces without dividing by zero.
+# A beam direction component smaller than this is replaced by it: the slab method then
+# treats the beam as parallel to that pair of box faces, without dividing by zero.
 _PARALLEL = 1e-12
 
 
@@ -147,9 +147,9 @@ class SimulatedLms200:
             lx, ly = self._leader.position(t)
             circles = np.vstack((circles, [[lx, ly, self._leader.leader.radius]]))
         if circles.shape[0]:
-            self._cast_circles(laser, c, s, dx, dy, circles, reach, ranges)
+            self._cast_circles(laser, (dx, dy), circles, ranges)
         if self._boxes.shape[0]:
-            self._cast_boxes(laser, c, s, dx, dy, reach, ranges)
+            self._cast_boxes(laser, (dx, dy), ranges)
         ranges[ranges > reach] = math.inf
         return ranges
 
@@ -182,14 +182,14 @@ class SimulatedLms200:
     def _cast_circles(
         self,
         laser: Pose2D,
-        c: float,
-        s: float,
-        dx: FloatArray,
-        dy: FloatArray,
+        directions: tuple[FloatArray, FloatArray],
         circles: FloatArray,
-        reach: float,
         ranges: FloatArray,
     ) -> None:
+        """Lower ``ranges`` in place to the nearest hit of each beam on ``circles`` (x, y, r)."""
+        dx, dy = directions
+        c, s = math.cos(laser.yaw), math.sin(laser.yaw)
+        reach = self.params.range_max
         ox = circles[:, 0] - laser.x
         oy = circles[:, 1] - laser.y
         r = circles[:, 2]
@@ -211,15 +211,12 @@ class SimulatedLms200:
         np.minimum(ranges, t.min(axis=1), out=ranges)
 
     def _cast_boxes(
-        self,
-        laser: Pose2D,
-        c: float,
-        s: float,
-        dx: FloatArray,
-        dy: FloatArray,
-        reach: float,
-        ranges: FloatArray,
+        self, laser: Pose2D, directions: tuple[FloatArray, FloatArray], ranges: FloatArray
     ) -> None:
+        """Lower ``ranges`` in place to the nearest hit of each beam on the visible boxes."""
+        dx, dy = directions
+        c, s = math.cos(laser.yaw), math.sin(laser.yaw)
+        reach = self.params.range_max
         boxes = self._boxes
         ox = boxes[:, 0] - laser.x
         oy = boxes[:, 1] - laser.y

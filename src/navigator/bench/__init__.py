@@ -1,0 +1,1 @@
+"""Performance and course benchmarks; each returns its numbers and prints nothing."""

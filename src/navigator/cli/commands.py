@@ -1,0 +1,224 @@
+"""The typed command functions behind ``navigator``; each returns an exit code."""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navigator.config import NavigatorConfig, load_config
+from navigator.pipeline import ScanPipeline
+from navigator.planning.base import PlanResult
+from navigator.record.scan_files import iter_carmen_scans, load_scan
+from navigator.sim import SimulatedLms200, builtin_course
+from navigator.types import LaserScan, Pose2D
+
+# Where a developer's clone finds the real recorded data (ARCHITECTURE: ../shared/data).
+DEFAULT_REAL_SCANS = Path("../shared/data/laser/csail-robotlaser1/csail.log")
+
+
+class InputError(ValueError):
+    """A command-line argument that cannot be used; the message says which and why."""
+
+
+def _config(path: Path | None) -> NavigatorConfig:
+    return NavigatorConfig() if path is None else load_config(path)
+
+
+def decision_to_json(result: PlanResult) -> dict[str, Any]:
+    """The ``navigator decide --json`` object (README, "decide")."""
+    chosen = result.chosen
+    return {
+        "speed_mps": result.command.speed,
+        "turn_rate_radps": result.command.turn_rate,
+        "heading_rad": result.heading,
+        "pod": result.pod.tolist(),
+        "passability": {
+            "raw": result.raw.tolist(),
+            "filtered": result.filtered.tolist(),
+            "scaled": result.scaled.tolist(),
+        },
+        "alley": None
+        if chosen is None
+        else {
+            "start_deg": math.degrees(chosen.start_angle),
+            "end_deg": math.degrees(chosen.end_angle),
+            "centroid_deg": math.degrees(chosen.centroid),
+            "mean_passability": chosen.mean_passability,
+        },
+        "reason": result.reason,
+    }
+
+
+def describe_decision(result: PlanResult) -> str:
+    """One line for people."""
+    command = result.command
+    if result.chosen is None:
+        return f"STOP (speed 0): {result.reason}"
+    return (
+        f"speed {command.speed:.2f} m/s, turn {command.turn_rate:+.3f} rad/s "
+        f"(steer {math.degrees(result.heading):+.1f} deg): {result.reason}"
+    )
+
+
+def decide(
+    scan_path: Path,
+    *,
+    carmen_line: int | None = None,
+    as_json: bool = False,
+    plot: Path | None = None,
+    planner: str = "alleyway",
+    config_path: Path | None = None,
+) -> int:
+    """``navigator decide``: one scan -> one steering decision."""
+    if carmen_line is not None and carmen_line < 0:
+        msg = f"--carmen-line must be >= 0, got {carmen_line}"
+        raise InputError(msg)
+    config = _config(config_path)
+    scan = load_scan(scan_path, carmen_line)
+    pipeline = ScanPipeline(config, planner)
+    decision = pipeline.decide(scan)
+    if as_json:
+        print(json.dumps(decision_to_json(decision.result)))
+    else:
+        print(
+            f"scan: {scan_path} ({scan.ranges.size} beams, "
+            f"{math.degrees(scan.angle_min):+.1f}..{math.degrees(scan.angle_max):+.1f} deg)"
+        )
+        print(f"decision: {describe_decision(decision.result)}")
+    if plot is not None:
+        from navigator.viz.figures import save_decision  # noqa: PLC0415 -- matplotlib only when plotting
+
+        save_decision(plot, scan, decision.laser, None, decision.result, config.vfh.look_ahead)
+        if not as_json:
+            print(f"plot: {plot}")
+    return 0
+
+
+@dataclass(frozen=True, slots=True)
+class BuiltinScene:
+    """A built-in course and a vehicle pose on it: the figures' and demo's scenes."""
+
+    name: str
+    course: str
+    pose: Pose2D
+
+
+BUILTIN_SCENES = (
+    BuiltinScene("slalom, first barrel ahead", "slalom", Pose2D(4.0, 0.0, 0.0)),
+    BuiltinScene("straight lane, barrel ahead", "straight", Pose2D(6.0, 0.0, 0.0)),
+    BuiltinScene("dead end", "dead-end", Pose2D(12.0, 0.0, 0.0)),
+)
+
+
+def builtin_scan(scene: BuiltinScene, config: NavigatorConfig, seed: int = 0) -> LaserScan:
+    """A simulated LMS-200 scan of a built-in scene (seeded: the same every time)."""
+    lidar = SimulatedLms200(builtin_course(scene.course), config.laser)
+    return lidar.scan(scene.pose, 0.0, np.random.default_rng(seed))
+
+
+def figures(out: Path, *, config_path: Path | None = None) -> int:
+    """``navigator figures``: the paper's figures 3, 6 and 7 on a built-in scene."""
+    from navigator.viz import figures as fig  # noqa: PLC0415 -- matplotlib only when plotting
+
+    config = _config(config_path)
+    scene = BUILTIN_SCENES[0]
+    scan = builtin_scan(scene, config)
+    decision = ScanPipeline(config).decide(scan)
+    result = decision.result
+    written = [
+        fig.save_figure_3(out / "fig3_laser.png", scan, config.vfh.look_ahead),
+        fig.save_figure_6(out / "fig6_vfh.png", decision.laser, None, decision.laser),
+        fig.save_figure_7(out / "fig7_passability.png", result, decision.laser.centres),
+    ]
+    print(f"scene: {scene.name} (course '{scene.course}', vehicle at x={scene.pose.x} m)")
+    print(f"decision: {describe_decision(result)}")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _core_bench_scans(
+    config: NavigatorConfig, scans_path: Path | None
+) -> tuple[str, list[LaserScan]]:
+    path = scans_path if scans_path is not None else DEFAULT_REAL_SCANS
+    if path.is_file():
+        return str(path), list(iter_carmen_scans(path))
+    if scans_path is not None:
+        msg = f"--scans {scans_path}: no such file"
+        raise InputError(msg)
+    return "built-in scenes", [
+        builtin_scan(s, config, seed) for s in BUILTIN_SCENES for seed in range(20)
+    ]
+
+
+def bench_core(
+    *,
+    as_json: bool = False,
+    repeats: int = 5,
+    scans_path: Path | None = None,
+    config_path: Path | None = None,
+) -> int:
+    """``navigator bench core``: wall time of scan -> command, one thread."""
+    if repeats < 1:
+        msg = f"--repeats must be >= 1, got {repeats}"
+        raise InputError(msg)
+    config = _config(config_path)
+    source, scans = _core_bench_scans(config, scans_path)
+    pipeline = ScanPipeline(config)
+    for scan in scans:  # warm-up: tables built, caches filled, code paths touched
+        pipeline.decide(scan)
+    clock = time.perf_counter_ns
+    samples = np.empty(repeats * len(scans))
+    i = 0
+    for _ in range(repeats):
+        for scan in scans:
+            start = clock()
+            pipeline.decide(scan)
+            samples[i] = clock() - start
+            i += 1
+    micros = samples / 1e3
+    report = {
+        "benchmark": "core: scan -> laser VFH -> passability -> alleys -> command",
+        "source": source,
+        "scans": len(scans),
+        "beams": int(scans[0].ranges.size),
+        "samples": int(micros.size),
+        "median_us": float(np.median(micros)),
+        "p99_us": float(np.percentile(micros, 99)),
+        "mean_us": float(micros.mean()),
+        "threads": 1,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+    }
+    if as_json:
+        print(json.dumps(report))
+    else:
+        print(f"core benchmark on {report['scans']} scans of {report['beams']} beams from {source}")
+        print(
+            f"  scan -> command: median {report['median_us']:.1f} us, "
+            f"p99 {report['p99_us']:.1f} us, mean {report['mean_us']:.1f} us "
+            f"over {report['samples']} runs, one thread"
+        )
+    return 0
+
+
+def demo(out: Path) -> int:
+    """``navigator demo``: what ``make demo`` runs."""
+    config = NavigatorConfig()
+    pipeline = ScanPipeline(config)
+    print("navigator demo: decisions on built-in scenes (simulated LMS-200 scans)")
+    for scene in BUILTIN_SCENES:
+        result = pipeline.decide(builtin_scan(scene, config)).result
+        print(f"  {scene.name:32s} {describe_decision(result)}")
+    print()
+    figures(out / "figures")
+    print(f"\noutputs are in {out.resolve()}")
+    return 0

@@ -1,0 +1,110 @@
+"""``navigator``: the command-line front end.
+
+argparse only parses; every subcommand is a typed function in :mod:`navigator.cli.commands`
+that returns an exit code. Bad input (a malformed scan, config or course file, an unknown
+name) is reported in one line on stderr with exit code 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from navigator import __version__
+from navigator.cli import commands
+from navigator.config import ConfigError
+from navigator.record.scan_files import ScanFileError
+from navigator.registry import RegistryError
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+
+# Errors that mean "the input was wrong", not "the program is wrong".
+INPUT_ERRORS: tuple[type[Exception], ...] = (
+    ConfigError,
+    ScanFileError,
+    RegistryError,
+    commands.InputError,
+)
+
+
+def _add_config(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--config", type=Path, help="YAML file of parameter overrides (docs/configuration.md)"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole command line."""
+    parser = argparse.ArgumentParser(
+        prog="navigator",
+        description="Reactive VFH navigation after the Virginia Tech Navigator (IGVC 2000).",
+    )
+    parser.add_argument("--version", action="version", version=f"navigator {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    decide = sub.add_parser("decide", help="one steering decision from one laser scan")
+    decide.add_argument("--scan", type=Path, required=True, help="JSON LaserScan or CARMEN log")
+    decide.add_argument("--carmen-line", type=int, help="which scan of a CARMEN log (0-based)")
+    decide.add_argument("--json", action="store_true", help="print the decision as JSON")
+    decide.add_argument("--plot", type=Path, help="write figures 3, 6 and 7 of it to this PNG")
+    decide.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
+    _add_config(decide)
+    decide.set_defaults(
+        run=lambda a: commands.decide(
+            a.scan,
+            carmen_line=a.carmen_line,
+            as_json=a.json,
+            plot=a.plot,
+            planner=a.planner,
+            config_path=a.config,
+        )
+    )
+
+    figures = sub.add_parser("figures", help="the paper's figures on a built-in scene, as PNGs")
+    figures.add_argument("--out", type=Path, required=True, help="folder for the PNGs")
+    _add_config(figures)
+    figures.set_defaults(run=lambda a: commands.figures(a.out, config_path=a.config))
+
+    bench = sub.add_parser("bench", help="benchmarks that print measured numbers")
+    bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    core = bench_sub.add_parser("core", help="scan -> command wall time, one thread")
+    core.add_argument("--json", action="store_true", help="print the report as JSON")
+    core.add_argument("--repeats", type=int, default=5, help="passes over the scans (default 5)")
+    core.add_argument(
+        "--scans",
+        type=Path,
+        help=f"CARMEN log to time (default {commands.DEFAULT_REAL_SCANS} when present, "
+        "else built-in scenes)",
+    )
+    _add_config(core)
+    core.set_defaults(
+        run=lambda a: commands.bench_core(
+            as_json=a.json, repeats=a.repeats, scans_path=a.scans, config_path=a.config
+        )
+    )
+
+    demo = sub.add_parser("demo", help="what `make demo` runs")
+    demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    demo.set_defaults(run=lambda a: commands.demo(a.out))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``navigator`` script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        run: Callable[[argparse.Namespace], int] = args.run
+        return run(args)
+    except INPUT_ERRORS as error:
+        print(f"navigator: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("navigator: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

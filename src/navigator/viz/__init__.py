@@ -1,0 +1,1 @@
+"""Figures and live views: the only modules that import matplotlib or rerun."""
