@@ -378,14 +378,13 @@ class VisionParams:
     hue_min_saturation: int = 50
     hue_min_value: int = 60
     shadow_sigmas: float = 2.5
-    # bright-white test (paint, white stripes): saturation below the grass by this many
-    # spreads and value above it by this many, each clamped to fixed bounds
-    white_saturation_sigmas: float = 2.5
-    white_saturation_floor: float = 15.0
-    white_saturation_ceiling: float = 60.0
-    white_value_sigmas: float = 0.5
-    white_value_floor: float = 120.0
-    white_value_ceiling: float = 210.0
+    # bright-white test (paint, white stripes): whiteness W = V - S (bright and unsaturated)
+    # above the grass's median W by this many spreads, the threshold clamped to fixed
+    # bounds, and a saturation no higher than white_max_saturation
+    white_sigmas: float = 2.5
+    white_floor: float = 120.0
+    white_ceiling: float = 200.0
+    white_max_saturation: int = 60
     # orange test (construction barrels), independent of the grass model
     orange_hue_min_deg: float = 0.0
     orange_hue_max_deg: float = 45.0

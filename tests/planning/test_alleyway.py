@@ -15,8 +15,6 @@ from navigator.planning.alleyway import AlleywayPlanner, AlleywayResult
 from navigator.registry import Registry, RegistryError
 from navigator.types import LaserScan
 
-from ..conftest import lms200_scan
-
 CONFIG = NavigatorConfig()
 HISTOGRAMMER = LaserHistogrammer(CONFIG.vfh, CONFIG.laser)
 PLANNER = AlleywayPlanner(CONFIG)
@@ -133,8 +131,10 @@ barrels = st.lists(
 
 @settings(max_examples=150, suppress_health_check=[HealthCheck.too_slow])
 @given(barrels)
-def test_mirrored_scene_mirrors_the_decision(circles: list[tuple[float, float, float]]) -> None:
-    scan = lms200_scan(circles=circles)
+def test_mirrored_scene_mirrors_the_decision(
+    scan_of: ScanOf, circles: list[tuple[float, float, float]]
+) -> None:
+    scan = scan_of(circles=circles)
     result = decide(scan)
     mirrored = decide(scan.mirrored())
     assume(not result.tie_broken)  # an exactly symmetric scene: documented tie-break to the left
@@ -145,8 +145,8 @@ def test_mirrored_scene_mirrors_the_decision(circles: list[tuple[float, float, f
 
 @settings(max_examples=100, suppress_health_check=[HealthCheck.too_slow])
 @given(barrels)
-def test_outputs_always_bounded(circles: list[tuple[float, float, float]]) -> None:
-    result = decide(lms200_scan(circles=circles))
+def test_outputs_always_bounded(scan_of: ScanOf, circles: list[tuple[float, float, float]]) -> None:
+    result = decide(scan_of(circles=circles))
     assert 0.0 <= result.command.speed <= CONFIG.vehicle.max_speed
     assert abs(result.command.turn_rate) <= CONFIG.steering.max_turn_rate
     for stage in (result.raw, result.closed, result.filtered, result.scaled):

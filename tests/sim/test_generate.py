@@ -56,25 +56,44 @@ def distance_to_polyline(points: Array, line: Array) -> Array:
     return result
 
 
+def inside_rectangle(points: Array, rect: tuple[float, float, float, float, float]) -> Array:
+    cx, cy, half_length, half_width, yaw = rect
+    dx, dy = points[:, 0] - cx, points[:, 1] - cy
+    along = np.cos(yaw) * dx + np.sin(yaw) * dy
+    across = -np.sin(yaw) * dx + np.cos(yaw) * dy
+    return np.asarray((np.abs(along) <= half_length) & (np.abs(across) <= half_width))
+
+
 def blocked(course: Course, points: Array) -> npt.NDArray[np.bool_]:
     mask = np.zeros(points.shape[0], dtype=bool)
+    centre = points.mean(axis=0)
     for thing in (*course.obstacles, *course.potholes):
+        if isinstance(thing, Wall):
+            for rect in thing.segment_boxes():
+                mask |= inside_rectangle(points, rect)
+            continue
+        if math.hypot(thing.x - centre[0], thing.y - centre[1]) > 5.0:
+            continue  # the cross-section is 6 m long: nothing farther can touch it
         if isinstance(thing, Barrel | Pothole):
             mask |= np.hypot(points[:, 0] - thing.x, points[:, 1] - thing.y) <= thing.radius
         else:
-            assert isinstance(thing, Box | Wall)
-            mask |= np.array([thing.contains(float(x), float(y)) for x, y in points])
+            rect = (thing.x, thing.y, thing.length / 2, thing.width / 2, thing.yaw)
+            mask |= inside_rectangle(points, rect)
     return mask
 
 
-def free_gap_at(course: Course, foot: Array, normal: Array) -> float:
-    """Longest free run across the lane on the cross-section through ``foot``."""
-    u = np.arange(-3.0, 3.0 + STEP / 2, STEP)
+def free_gap_at(course: Course, foot: Array, normal: Array, half: float = 2.0) -> float:
+    """Longest free run across the lane on the cross-section through ``foot``.
+
+    The cross-section reaches ``half`` metres either side of the route; it must cross both
+    lines.
+    """
+    u = np.arange(-half, half + STEP / 2, STEP)
     points = foot[None, :] + u[:, None] * normal[None, :]
     near_lines = []
     for line in course.lines:
         array = np.array(line)
-        close = np.hypot(*(array - foot).T) < 6.0
+        close = np.hypot(*(array - foot).T) < half + 0.5
         if close.sum() >= 2:
             near_lines.append(array[np.flatnonzero(close).min() : np.flatnonzero(close).max() + 1])
     paint = np.zeros(u.size, dtype=bool)
@@ -83,17 +102,17 @@ def free_gap_at(course: Course, foot: Array, normal: Array) -> float:
     left = u[paint & (u > 0)].min()
     right = u[paint & (u < 0)].max()
     free = (u > right) & (u < left) & ~blocked(course, points)
-    best = run = 0
-    for f in free:
-        run = run + 1 if f else 0
-        best = max(best, run)
+    # Longest run of consecutive free samples, from the edges of the runs.
+    edges = np.diff(np.concatenate(([0], free.astype(np.int8), [0])))
+    runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    best = int(runs.max()) if runs.size else 0
     return (best - 1) * STEP
 
 
 def stations(course: Course) -> list[float]:
     route = np.array(course.route)
-    things = [*course.obstacles, *course.potholes]
-    return sorted(project(route, np.array([t.x, t.y]))[0] for t in things)  # type: ignore[union-attr]
+    things = [t for t in (*course.obstacles, *course.potholes) if not isinstance(t, Wall)]
+    return sorted(project(route, np.array([t.x, t.y]))[0] for t in things)
 
 
 def circumradii(points: Array) -> Array:
@@ -109,7 +128,9 @@ def circumradii(points: Array) -> Array:
 def check_invariants(course: Course, params: GeneratorParams) -> None:
     route = np.array(course.route)
     length = course.route_length
-    assert params.min_length - 1e-6 <= length <= params.max_length + 1e-6
+    # The route's chords are shorter than the arcs they sample, by ds^2 / (24 R^2) relative.
+    chord_loss = params.sample_step**2 / (24 * params.min_radius**2)
+    assert params.min_length * (1 - chord_loss) - 1e-5 <= length <= params.max_length + 1e-5
     # Start: the route's first point, facing along it.
     assert (course.start.x, course.start.y) == course.route[0]
     d = route[1] - route[0]
@@ -139,7 +160,8 @@ def check_invariants(course: Course, params: GeneratorParams) -> None:
         assert isinstance(thing, Barrel | Box | Pothole)
         _, foot, normal = project(route, np.array([thing.x, thing.y]))
         # The brute-force run is short of the true gap by at most two samples.
-        assert free_gap_at(course, foot, normal) >= params.required_gap - 2 * STEP
+        gap = free_gap_at(course, foot, normal, params.lane_width / 2 + 0.3)
+        assert gap >= params.required_gap - 2 * STEP
 
 
 # --- tests ---------------------------------------------------------------------------------
@@ -186,7 +208,7 @@ def test_the_checker_catches_a_blocked_lane() -> None:
         obstacles=barrels,
     )
     gap = free_gap_at(blocked_course, foot, normal)
-    assert gap == pytest.approx(1.462 - 0.75, abs=2 * STEP)
+    assert 1.462 - 0.75 - 2 * STEP - 1e-9 <= gap <= 1.462 - 0.75 + 1e-9
     assert gap < GeneratorParams().required_gap
 
 

@@ -75,7 +75,7 @@ def bench_frames(
             if image is None:
                 msg = f"{path}: not a readable image"
                 raise ValueError(msg)
-            images.append(image)
+            images.append(np.asarray(image, dtype=np.uint8))
         return [CameraFrame(0.0, c.camera_id, im) for c, im in zip(cameras, images, strict=True)]
     rng = np.random.default_rng(seed)
     return [CameraFrame(0.0, c.camera_id, render_frame(c, BENCH_SCENE, rng)) for c in cameras]

@@ -111,7 +111,7 @@ class BuiltinScene:
 
 
 BUILTIN_SCENES = (
-    BuiltinScene("slalom, first barrel ahead", "slalom", Pose2D(4.0, 0.0, 0.0)),
+    BuiltinScene("slalom, first barrel ahead", "slalom", Pose2D(7.0, 0.0, 0.0)),
     BuiltinScene("straight lane, barrel ahead", "straight", Pose2D(6.0, 0.0, 0.0)),
     BuiltinScene("dead end", "dead-end", Pose2D(12.0, 0.0, 0.0)),
 )

@@ -191,7 +191,7 @@ class PinholeCamera:
         )
 
     def downsampled(self, factor: int) -> PinholeCamera:
-        """The same camera seeing its image shrunk by ``factor`` (see :meth:`Intrinsics.downsampled`)."""
+        """This camera seeing its image shrunk by ``factor`` (see ``Intrinsics.downsampled``)."""
         return PinholeCamera(self.camera_id, self.intrinsics.downsampled(factor), self.camera2base)
 
     def pixel_from_base(self, points: npt.ArrayLike) -> tuple[FloatArray, BoolArray]:
@@ -252,7 +252,8 @@ class PinholeCamera:
 
     def ground_from_image_homography(self) -> FloatArray:
         """The inverse of :meth:`image_from_ground_homography` (ideal pixels to ground)."""
-        return _normalised(np.linalg.inv(self.image_from_ground_homography()))
+        inverse = np.asarray(np.linalg.inv(self.image_from_ground_homography()), dtype=np.float64)
+        return _normalised(inverse)
 
 
 def _normalised(h: FloatArray) -> FloatArray:

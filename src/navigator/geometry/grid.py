@@ -9,10 +9,10 @@ resolution that is then area-averaged down to the cells.
 
 from __future__ import annotations
 
+import numpy as np
+
 from navigator.config import GridParams
 from navigator.types import FloatArray, GridGeometry
-
-import numpy as np
 
 _EXTENT_TOLERANCE = 1e-6  # [cells] how far from whole cells an extent may round
 

@@ -10,6 +10,7 @@ renderer can build on it; it is not meant to look photographic.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,7 +107,7 @@ def _painted(points: FloatArray, scene: GroundScene) -> BoolArray:
     inside = np.zeros(points.shape[0], dtype=np.bool_)
     for line in scene.lines:
         vertices = np.asarray(line.points, dtype=np.float64)
-        for a, b in zip(vertices[:-1], vertices[1:], strict=True):
+        for a, b in itertools.pairwise(vertices):
             inside |= _distance_to_segment(points, a, b) <= 0.5 * line.width
     return inside
 

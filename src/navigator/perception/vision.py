@@ -6,18 +6,21 @@ releases the GIL inside its calls):
 1. **segment** the BGR frame into a mask of "line or obstacle" (:func:`segment`). The frame
    is first area-averaged down by ``VisionParams.downsample`` and converted to HSV. A model of
    the grass is estimated from the frame itself: the pixels inside a broad green prior are
-   the candidates, and the median and robust spread (IQR / 1.349) of their hue, saturation
-   and value define what grass looks like *in this frame*. A pixel is marked when it is
+   the candidates, and the median and robust spread (IQR / 1.349) of their hue, saturation,
+   value and whiteness W = V - S define what grass looks like *in this frame*. A pixel is
+   marked when it is
 
    - of a hue far from the grass hue (beyond ``grass_hue_sigmas`` spreads plus a margin),
      where hue means something (saturated enough, and not in shadow: shadows are darker
      grass, so pixels much darker than the grass are not hue-tested), or
-   - bright white: less saturated and brighter than the grass by the frame's own spreads,
-     within fixed bounds (paint, white barrel stripes), or
+   - bright white: whiter (W) than the grass by ``white_sigmas`` of its spread, within fixed
+     bounds, and not strongly saturated (paint, which on real fields is bluish-white and
+     mixed with grass blades, and white barrel stripes), or
    - orange (construction barrels), a fixed test that does not depend on the grass model.
 
-   The three tests are per-channel look-up tables whose bits are ANDed across the channels,
-   so a frame costs one colour conversion, three table look-ups and two ANDs.
+   The tests are per-channel look-up tables whose bits are combined across the channels,
+   so a frame costs one colour conversion, one subtraction and threshold, three table
+   look-ups and three bitwise operations.
    A frame that is mostly black or blown out gives *no usable evidence* (its status says
    so) and its ground counts as unknown, never as free.
 2. **to ground**: each mask is remapped straight into the grid's sub-cell pixels (cell size
@@ -91,6 +94,8 @@ class CameraStatus(enum.StrEnum):
 class GrassModel:
     """The grass colour of one frame: medians and robust spreads of hue [deg], S and V [0-255].
 
+    ``whiteness`` is the median of V - S (bright and unsaturated is white).
+
     ``from_prior`` is set when too few pixels looked like grass to estimate it, and the
     prior (the middle of the candidate box) stood in.
     """
@@ -101,6 +106,8 @@ class GrassModel:
     saturation_spread: float
     value: float
     value_spread: float
+    whiteness: float
+    whiteness_spread: float
     candidate_fraction: float
     from_prior: bool
 
@@ -236,21 +243,29 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
     )
     step = params.sample_step
     sample_size = (max(1, small.shape[1] // step), max(1, small.shape[0] // step))
-    sample_bgr = cv2.resize(small, sample_size, interpolation=cv2.INTER_NEAREST).reshape(-1, 3)
+    sample_bgr = _u8(cv2.resize(small, sample_size, interpolation=cv2.INTER_NEAREST)).reshape(-1, 3)
     unusable = _unusable_status(sample_bgr, params)
     if unusable is not None:
         return Segmentation(unusable, None, None)
 
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    sample_hsv = cv2.cvtColor(sample_bgr.reshape(1, -1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+    sample_hsv = _u8(cv2.cvtColor(sample_bgr.reshape(1, -1, 3), cv2.COLOR_BGR2HSV)).reshape(-1, 3)
     grass = estimate_grass(sample_hsv, params)
-    lut_h, lut_s, lut_v = _frame_luts(grass, params)
+    lut_h, lut_s, lut_v, white_level = _frame_luts(grass, params)
     hue, saturation, value = cv2.split(hsv)
-    bits = cv2.bitwise_and(cv2.LUT(hue, lut_h), cv2.LUT(saturation, lut_s))
-    cv2.bitwise_and(bits, cv2.LUT(value, lut_v), dst=bits)
-    mask = cv2.compare(bits, 0, cv2.CMP_GT)
+    whiteness = cv2.subtract(value, saturation)
+    white = cv2.threshold(whiteness, white_level - 1, _WHITE_TEST, cv2.THRESH_BINARY)[1]
+    bits = cv2.bitwise_or(cv2.LUT(value, lut_v), white)
+    cv2.bitwise_and(bits, cv2.LUT(hue, lut_h), dst=bits)
+    cv2.bitwise_and(bits, cv2.LUT(saturation, lut_s), dst=bits)
+    mask = _u8(cv2.threshold(bits, 0, 255, cv2.THRESH_BINARY)[1])
     marked = cv2.countNonZero(mask) / mask.size
     return Segmentation(CameraStatus.OK, mask, grass, marked)
+
+
+def _u8(array: object) -> UInt8Array:
+    """An OpenCV result as the uint8 array it is (no copy)."""
+    return np.asarray(array, dtype=np.uint8)
 
 
 def _unusable_status(sample_bgr: UInt8Array, params: VisionParams) -> CameraStatus | None:
@@ -297,23 +312,26 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
             saturation_spread=32.0,
             value=128.0,
             value_spread=32.0,
+            whiteness=64.0,
+            whiteness_spread=32.0,
             candidate_fraction=fraction,
             from_prior=True,
         )
+    planes = [*cv2.split(pixels)]
+    planes.append(cv2.subtract(planes[2], planes[1]))  # whiteness V - S, saturating at 0
     histograms = np.stack(
-        [
-            cv2.calcHist([pixels], [channel], candidates, [256], [0, 256]).ravel()
-            for channel in range(3)
-        ]
-    )
-    (h_med, s_med, v_med), (h_spread, s_spread, v_spread) = _median_spread(histograms)
+        [cv2.calcHist([plane], [0], candidates, [256], [0, 256]).ravel() for plane in planes]
+    ).astype(np.float64)
+    medians, spreads = _median_spread(histograms)
     return GrassModel(
-        hue_deg=2.0 * h_med,
-        hue_spread_deg=2.0 * h_spread,
-        saturation=s_med,
-        saturation_spread=s_spread,
-        value=v_med,
-        value_spread=v_spread,
+        hue_deg=2.0 * medians[0],
+        hue_spread_deg=2.0 * spreads[0],
+        saturation=medians[1],
+        saturation_spread=spreads[1],
+        value=medians[2],
+        value_spread=spreads[2],
+        whiteness=medians[3],
+        whiteness_spread=spreads[3],
         candidate_fraction=fraction,
         from_prior=False,
     )
@@ -322,7 +340,7 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
 _QUARTILES = np.array([0.25, 0.5, 0.75])
 
 
-def _median_spread(histograms: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _median_spread(histograms: FloatArray) -> tuple[list[float], list[float]]:
     """Medians and IQR / 1.349 (a normal's standard deviation) of rows of 8-bit histograms.
 
     A quantile q of a histogram is the first level whose cumulative count reaches q x total
@@ -332,14 +350,14 @@ def _median_spread(histograms: FloatArray) -> tuple[FloatArray, FloatArray]:
     targets = cumulative[:, -1:] * _QUARTILES  # (channels, 3)
     levels = np.count_nonzero(cumulative[:, None, :] < targets[:, :, None], axis=2)
     spread = np.maximum(1.0, (levels[:, 2] - levels[:, 0]) / 1.349)
-    return levels[:, 1].astype(np.float64), spread.astype(np.float64)
+    return [float(v) for v in levels[:, 1]], [float(v) for v in spread]
 
 
 @functools.lru_cache(maxsize=16)
 def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
-    """The look-up-table bits that do not depend on the frame (orange, white hue, hue's S)."""
+    """The table bits that do not depend on the frame: orange, and the fixed saturation limits."""
     levels = np.arange(256)
-    lut_h = np.full(256, _WHITE_TEST, dtype=np.uint8)
+    lut_h = np.full(256, _WHITE_TEST, dtype=np.uint8)  # white is any hue
     orange_hue = (levels >= _hue_units(params.orange_hue_min_deg)) & (
         levels <= _hue_units(params.orange_hue_max_deg)
     )
@@ -347,6 +365,7 @@ def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Arr
     lut_s = np.zeros(256, dtype=np.uint8)
     lut_s[levels >= params.orange_min_saturation] |= _ORANGE_TEST
     lut_s[levels >= params.hue_min_saturation] |= _HUE_TEST
+    lut_s[levels <= params.white_max_saturation] |= _WHITE_TEST
     lut_v = np.zeros(256, dtype=np.uint8)
     lut_v[levels >= params.orange_min_value] |= _ORANGE_TEST
     for lut in (lut_h, lut_s, lut_v):
@@ -356,10 +375,14 @@ def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Arr
 
 def _frame_luts(
     grass: GrassModel, params: VisionParams
-) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
-    """Per-channel tables: bit i of ``lut_h[h] & lut_s[s] & lut_v[v]`` is test i's verdict."""
+) -> tuple[UInt8Array, UInt8Array, UInt8Array, int]:
+    """Per-channel tables of H, S and V, and the whiteness W = V - S at which white starts.
+
+    Bit i of ``lut_h[h] & lut_s[s] & (lut_v[v] | (white bit if w >= level))`` is test i's
+    verdict; only the white test reads W, and only the hue and orange tests read V.
+    """
     static_h, static_s, static_v = _static_luts(params)
-    lut_h, lut_s, lut_v = static_h.copy(), static_s.copy(), static_v.copy()
+    lut_h, lut_s, lut_v = static_h.copy(), static_s, static_v.copy()
     # hue test: outside the grass hue band, where saturated and not in shadow
     half_band = _hue_units(
         params.grass_hue_sigmas * grass.hue_spread_deg + params.grass_hue_margin_deg
@@ -370,14 +393,10 @@ def _frame_luts(
     lut_h[min(256, high + 1) :] |= _HUE_TEST
     shadow = grass.value - params.shadow_sigmas * grass.value_spread
     lut_v[max(0, math.ceil(max(float(params.hue_min_value), shadow))) :] |= _HUE_TEST
-    # white test: less saturated and brighter than this frame's grass, within fixed bounds
-    white_s = grass.saturation - params.white_saturation_sigmas * grass.saturation_spread
-    white_s = min(max(white_s, params.white_saturation_floor), params.white_saturation_ceiling)
-    white_v = grass.value + params.white_value_sigmas * grass.value_spread
-    white_v = min(max(white_v, params.white_value_floor), params.white_value_ceiling)
-    lut_s[: math.floor(white_s) + 1] |= _WHITE_TEST
-    lut_v[math.ceil(white_v) :] |= _WHITE_TEST
-    return lut_h, lut_s, lut_v
+    # white test: whiter than this frame's grass by its own spread, within fixed bounds
+    white = grass.whiteness + params.white_sigmas * grass.whiteness_spread
+    white = min(max(white, params.white_floor), params.white_ceiling)
+    return lut_h, lut_s, lut_v, math.ceil(white)
 
 
 # --- ground projection, composite, decimation, despeckling --------------------------------
@@ -429,7 +448,9 @@ def ground_warp(
     box_valid = valid_grid[rows, cols]
     map_x = np.where(box_valid, uv_grid[..., 0], _OUTSIDE).astype(np.float32)
     map_y = np.where(box_valid, uv_grid[..., 1], _OUTSIDE).astype(np.float32)
-    map_xy, _unused = cv2.convertMaps(map_x, map_y, cv2.CV_16SC2, nninterpolation=True)
+    map_xy = np.asarray(
+        cv2.convertMaps(map_x, map_y, cv2.CV_16SC2, nninterpolation=True)[0], dtype=np.int16
+    )
     footprint = np.where(box_valid, 255, 0).astype(np.uint8)
     for array in (map_xy, footprint):
         array.setflags(write=False)
@@ -468,7 +489,7 @@ def decimate(fine: UInt8Array, geometry: GridGeometry, subcells: int) -> Float32
         raise ValueError(msg)
     if subcells == 1:
         return (fine > 0).astype(np.float32)
-    coarse = cv2.resize(fine, (geometry.cols, geometry.rows), interpolation=cv2.INTER_AREA)
+    coarse = _u8(cv2.resize(fine, (geometry.cols, geometry.rows), interpolation=cv2.INTER_AREA))
     return np.take(_fraction_lut(subcells), coarse)
 
 
@@ -481,7 +502,7 @@ def despeckle(evidence: Float32Array, cell_size: float, min_blob_area: float) ->
     """
     if min_blob_area <= 0.0:
         return evidence
-    occupied = cv2.compare(evidence, 0.0, cv2.CMP_GT)
+    occupied = np.greater(evidence, 0.0).view(np.uint8)
     count, labels = cv2.connectedComponents(occupied, connectivity=8)
     if count <= 1:
         return evidence

@@ -38,6 +38,7 @@ import numpy as np
 
 from navigator.config import NavigatorConfig, SteeringParams
 from navigator.fusion.vfh import SectorLayout, sector_layout
+from navigator.jit import compiled
 from navigator.planning.base import PLANNERS, Alley
 from navigator.planning.passability import (
     OpeningTable,
@@ -49,7 +50,6 @@ from navigator.planning.passability import (
     round_corners,
     threshold_pod,
 )
-from navigator.jit import compiled
 from navigator.types import FloatArray, IntArray, PolarHistogram, SteeringCommand
 
 _TIE_TOLERANCE = 1e-12
@@ -137,7 +137,7 @@ def find_alleys(
 
 
 @compiled
-def _find_alleys(
+def _find_alleys(  # noqa: PLR0915 -- one compiled loop reads best as one function
     values: FloatArray,
     moments: FloatArray,
     centre: int,
@@ -158,7 +158,6 @@ def _find_alleys(
     count = 0
     for direction in (1, -1):
         start = -1
-        last = -1
         origin = 0.0
         previous = 0.0
         k = centre

@@ -151,7 +151,7 @@ def close_narrow_alleys(
 
 
 @compiled
-def _close_narrow_alleys(
+def _close_narrow_alleys(  # noqa: PLR0912, PLR0915 -- one compiled loop reads best as one function
     passability: FloatArray, step: float, sector_width: float, lut: FloatArray, edge_jump: float
 ) -> FloatArray:
     # Segments between discontinuities live in a doubly linked list (prev / nxt), each

@@ -111,7 +111,8 @@ class Judge:
         self._progress, _ = self._route.project(
             course.start.x, course.start.y, 0.0, self.params.progress_window
         )
-        self._history: deque[tuple[float, float]] = deque()
+        # The run starts at t = 0 at the course's start pose (course-format.md, "start").
+        self._history: deque[tuple[float, float]] = deque([(0.0, self._progress)])
         self._min_clearance = math.inf
         self._outcome: Outcome | None = None
         self._detail = ""

@@ -16,14 +16,14 @@ import matplotlib as mpl
 
 mpl.use("Agg")  # files only; no display is assumed anywhere
 
-import matplotlib.pyplot as plt  # noqa: E402 -- the backend must be chosen first
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.projections.polar import PolarAxes  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.projections.polar import PolarAxes
 
-from navigator.planning.base import PlanResult  # noqa: E402
-from navigator.types import FloatArray, LaserScan, PolarHistogram  # noqa: E402
+from navigator.planning.base import PlanResult
+from navigator.types import FloatArray, LaserScan, PolarHistogram
 
 
 def _polar(ax: Axes) -> PolarAxes:

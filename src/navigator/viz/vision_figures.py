@@ -17,14 +17,14 @@ import matplotlib as mpl
 
 mpl.use("Agg")  # files only; no display is assumed anywhere
 
-import matplotlib.pyplot as plt  # noqa: E402 -- the backend must be chosen first
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
-from navigator.config import LaserMount, VfhParams  # noqa: E402
-from navigator.fusion.grid_vfh import GridSectorTable  # noqa: E402
-from navigator.types import EvidenceGrid, FloatArray, UInt8Array  # noqa: E402
+from navigator.config import LaserMount, VfhParams
+from navigator.fusion.grid_vfh import GridSectorTable
+from navigator.types import EvidenceGrid, FloatArray, UInt8Array
 
 _UNKNOWN_RGB = (0.16, 0.22, 0.42)
 

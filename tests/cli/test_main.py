@@ -1,0 +1,202 @@
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from navigator.cli.main import main
+from navigator.record import write_scan_json
+from navigator.types import LaserScan
+
+ScanOf = Callable[..., LaserScan]
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_decide_json_layout(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "scan.json"
+    write_scan_json(scan_of(circles=[(2.0, -0.2, 0.3)]), path)
+    code, out, err = run(capsys, "decide", "--scan", str(path), "--json")
+    assert code == 0, err
+    decision = json.loads(out)
+    assert set(decision) >= {
+        "speed_mps",
+        "turn_rate_radps",
+        "heading_rad",
+        "pod",
+        "passability",
+        "alley",
+    }
+    assert len(decision["pod"]) == 91
+    assert {k: len(v) for k, v in decision["passability"].items()} == {
+        "raw": 91,
+        "filtered": 91,
+        "scaled": 91,
+    }
+    alley = decision["alley"]
+    assert set(alley) == {"start_deg", "end_deg", "centroid_deg", "mean_passability"}
+    assert alley["start_deg"] <= alley["centroid_deg"] <= alley["end_deg"]
+    assert decision["turn_rate_radps"] > 0.0  # barrel right of centre: steer left
+    assert math.isclose(decision["heading_rad"], math.radians(alley["centroid_deg"]))
+
+
+def test_decide_human_output_and_plot(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "scan.json"
+    write_scan_json(scan_of(), path)
+    plot = tmp_path / "out" / "decision.png"
+    code, out, _ = run(capsys, "decide", "--scan", str(path), "--plot", str(plot))
+    assert code == 0
+    assert "speed 2.59 m/s" in out
+    assert plot.stat().st_size > 10_000
+
+
+def test_decide_boxed_in_says_no_free_alley(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "scan.json"
+    write_scan_json(
+        scan_of(segments=[(-0.3, -0.5, 0.5, -0.5), (0.5, -0.5, 0.5, 0.5), (0.5, 0.5, -0.3, 0.5)]),
+        path,
+    )
+    code, out, _ = run(capsys, "decide", "--scan", str(path), "--json")
+    assert code == 0
+    decision = json.loads(out)
+    assert decision["speed_mps"] == 0.0
+    assert decision["alley"] is None
+    assert "no free alley" in decision["reason"]
+
+
+def scan_json(**fields: object) -> str:
+    scan: dict[str, object] = {
+        "angle_min": 0,
+        "angle_increment": 0.1,
+        "range_min": 0,
+        "range_max": 5,
+        "ranges": [1, 2],
+    }
+    scan.update(fields)
+    return json.dumps({k: v for k, v in scan.items() if v is not None})
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (scan_json(ranges=[1, -2]), r"ranges\[1\]"),
+        (scan_json(ranges=[1, "x"]), r"ranges\[1\]"),
+        (scan_json(ranges=[1, -math.inf]), r"ranges\[1\]"),
+        (scan_json(angle_increment=-0.1), "non-monotone"),
+        (scan_json(angle_max=1.0), "do not match the count"),
+        (scan_json(ranges=None, rangez=[1, 2]), "rangez"),
+        ("FLASER 3 1.0 2.0 0 0 0 0 0 0 0 host 0\n", "does not match"),
+        ("FLASER 2 1.0 nan 0 0 0 0 0 0 0 host 0\n", "not finite"),
+    ],
+)
+def test_bad_scan_files_exit_2_with_a_clear_message(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], content: str, message: str
+) -> None:
+    path = tmp_path / "bad.scan"
+    path.write_text(content)
+    code, out, err = run(capsys, "decide", "--scan", str(path))
+    assert code == 2
+    assert out == ""
+    assert err.startswith("navigator: error: ")
+    assert str(path) in err
+    assert len(err.strip().splitlines()) == 1  # one line, no traceback
+    assert re.search(message, err), err
+
+
+def test_unknown_config_key_exits_2(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)
+    config = tmp_path / "robot.yaml"
+    config.write_text("steering:\n  max_sped: 1.0\n")
+    code, _, err = run(capsys, "decide", "--scan", str(scan), "--config", str(config))
+    assert code == 2
+    assert "robot.yaml:2" in err
+    assert "did you mean 'max_speed'" in err
+
+
+def test_unknown_planner_exits_2(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)
+    code, _, err = run(capsys, "decide", "--scan", str(scan), "--planner", "alley")
+    assert code == 2
+    assert "unknown planner 'alley'" in err
+
+
+def test_missing_scan_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "decide", "--scan", str(tmp_path / "none.json"))
+    assert code == 2
+    assert "none.json" in err
+
+
+def test_figures_writes_the_three_pngs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "figures", "--out", str(tmp_path))
+    assert code == 0
+    for name in ("fig3_laser.png", "fig6_vfh.png", "fig7_passability.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+        assert name in out
+
+
+def test_bench_core_prints_measured_numbers(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # no ../shared here: the built-in scenes are timed
+    code, out, _ = run(capsys, "bench", "core", "--json", "--repeats", "1")
+    assert code == 0
+    report = json.loads(out)
+    assert report["source"] == "built-in scenes"
+    assert report["samples"] == report["scans"] > 0
+    assert 0.0 < report["median_us"] <= report["p99_us"]
+
+
+@pytest.mark.realdata
+def test_every_real_scan_decides_with_bounded_outputs(shared_data: Path) -> None:
+    from navigator.config import NavigatorConfig  # noqa: PLC0415
+    from navigator.pipeline import ScanPipeline  # noqa: PLC0415
+    from navigator.record import iter_carmen_scans  # noqa: PLC0415
+
+    config = NavigatorConfig()
+    pipeline = ScanPipeline(config)
+    logs = sorted((shared_data / "laser").glob("*/*.log*"))
+    assert len(logs) >= 6
+    total = 0
+    for log in logs:
+        for scan in iter_carmen_scans(log):
+            result = pipeline.decide(scan).result
+            assert 0.0 <= result.command.speed <= config.vehicle.max_speed
+            assert abs(result.command.turn_rate) <= config.steering.max_turn_rate
+            assert abs(result.heading) <= math.pi / 2
+            assert np.isfinite(result.scaled).all()
+            total += 1
+    assert total > 7000
+
+
+@pytest.mark.realdata
+def test_decide_cli_on_a_real_carmen_line(
+    shared_data: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = shared_data / "laser" / "csail-robotlaser1" / "csail.log"
+    code, out, _ = run(capsys, "decide", "--scan", str(log), "--carmen-line", "100", "--json")
+    assert code == 0
+    assert len(json.loads(out)["pod"]) == 91
+    code, _, err = run(capsys, "decide", "--scan", str(log), "--carmen-line", "686")
+    assert code == 2
+    assert "686 scans" in err
