@@ -48,7 +48,7 @@ leader:                           # optional: follow-the-leader target (a moving
   speed: 1.0                      # [m/s]
   radius: 0.30
   follow_distance: 2.0            # [m] distance the follower should keep
-"""
+"""  # noqa: E501 -- the spec's text, verbatim
 
 MINIMAL = """\
 format: navigator-course/1
@@ -424,7 +424,7 @@ def test_writer_is_atomic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
     old = load_course(write(tmp_path, MINIMAL))
     new = Course(name="new", route=((0.0, 0.0), (5.0, 0.0)), start=Pose2D())
 
-    def broken_fsync(fd: int) -> None:
+    def broken_fsync(_fd: int) -> None:
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "fsync", broken_fsync)

@@ -97,8 +97,8 @@ def free_gap_at(course: Course, foot: Array, normal: Array, half: float = 2.0) -
         if close.sum() >= 2:
             near_lines.append(array[np.flatnonzero(close).min() : np.flatnonzero(close).max() + 1])
     paint = np.zeros(u.size, dtype=bool)
-    for line in near_lines:
-        paint |= distance_to_polyline(points, line) <= course.line_width / 2
+    for near in near_lines:
+        paint |= distance_to_polyline(points, near) <= course.line_width / 2
     left = u[paint & (u > 0)].min()
     right = u[paint & (u < 0)].max()
     free = (u > right) & (u < left) & ~blocked(course, points)

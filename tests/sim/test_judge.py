@@ -11,12 +11,7 @@ from navigator.config import VehicleParams
 from navigator.sim.builtin import builtin_course
 from navigator.sim.course import Barrel, Box, Course, Leader, Obstacle, Pothole, Wall
 from navigator.sim.judge import Judge, JudgeParams, Outcome
-from navigator.sim.shapes import (
-    Footprint,
-    RouteTrack,
-    footprint_box_distance,
-    footprint_circle_distance,
-)
+from navigator.sim.shapes import Footprint, RouteTrack
 from navigator.types import Pose2D
 
 DT = 0.01  # a 100 Hz physics step
@@ -119,28 +114,6 @@ def test_a_wall_across_the_lane_is_hit() -> None:
     assert "(wall)" in judge.detail
 
 
-def test_crossing_box_without_corner_inside_is_still_an_overlap() -> None:
-    # A long thin bar across the middle of the footprint: no corner of either shape lies
-    # inside the other, so only the separating-axis test can see the overlap.
-    footprint = Footprint.of(VehicleParams())
-    bar = np.array([[-0.325, 0.0, 2.0, 0.05, math.pi / 2]])
-    assert footprint_box_distance(footprint, Pose2D(), bar)[0] == 0.0
-    away = np.array([[-0.325, 3.0, 1.0, 0.05, 0.0]])  # along x, 3 m to the left
-    assert footprint_box_distance(footprint, Pose2D(), away)[0] == pytest.approx(3.0 - 0.05 - 0.475)
-    # A diagonal box off the front-left corner: corner-to-edge distance by hand.
-    diagonal = np.array([[1.35, 1.475, math.sqrt(0.5), 0.1, -math.pi / 4]])
-    expected = math.hypot(1.0, 1.0) - 0.1  # from the footprint corner (0.35, 0.475)
-    assert footprint_box_distance(footprint, Pose2D(), diagonal)[0] == pytest.approx(expected)
-
-
-def test_circle_distance_in_a_rotated_frame() -> None:
-    footprint = Footprint.of(VehicleParams())
-    pose = Pose2D(5.0, 5.0, math.pi / 2)  # facing north: the front edge is at y = 5.35
-    circles = np.array([[5.0, 6.35, 0.5], [5.0 + 0.475 + 0.2, 5.0, 0.1]])
-    gaps = footprint_circle_distance(footprint, pose, circles)
-    assert gaps == pytest.approx([0.5, 0.1])
-
-
 def test_crossing_a_line_is_out_of_lane_when_the_wheel_touches_the_paint() -> None:
     judge = Judge(lane())
     outcome, _, pose = drive(judge, lambda t: Pose2D(5.0, 0.5 * t, 0.0))
@@ -235,7 +208,7 @@ def test_rule_order_collision_pothole_out_of_lane_finished() -> None:
 
 def test_rule_order_stuck_before_timeout() -> None:
     judge = Judge(lane(time_limit=20.0))
-    outcome, t, _ = drive(judge, lambda t: Pose2D(0.0, 0.0, 0.0))
+    outcome, t, _ = drive(judge, lambda _t: Pose2D(0.0, 0.0, 0.0))
     assert t == pytest.approx(20.0)
     assert outcome is Outcome.STUCK
 
@@ -259,7 +232,7 @@ def test_the_leader_is_an_obstacle() -> None:
     # (x = 0.35) when its centre is at 0.65, at t = 5.35 s.
     leader = Leader(((6.0, 0.0), (-10.0, 0.0)), speed=1.0, radius=0.3, follow_distance=2.0)
     judge = Judge(lane(leader=leader))
-    outcome, t, _ = drive(judge, lambda t: Pose2D(0.0, 0.0, 0.0), until=10.0)
+    outcome, t, _ = drive(judge, lambda _t: Pose2D(0.0, 0.0, 0.0), until=10.0)
     assert outcome is Outcome.COLLISION
     assert t == pytest.approx(5.35, abs=DT)
     assert "leader" in judge.detail
@@ -284,7 +257,9 @@ def test_progress_follows_a_route_that_doubles_back() -> None:
         outcome = judge.step(0.01 * n, Pose2D(float(x), float(y), 0.0))
         progress.append(judge.progress_m)
         if y == 1.6 and x <= 19.0:
-            assert judge.progress_m == pytest.approx(x)  # the outbound leg, never the return
+            # The outbound leg: neither the return leg nor the bend (nearer for x > 18.4)
+            # may capture progress before the vehicle has gone round.
+            assert judge.progress_m == pytest.approx(x)
         if outcome is not None:
             break
     assert judge.outcome is Outcome.FINISHED

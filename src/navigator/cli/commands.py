@@ -27,7 +27,8 @@ class InputError(ValueError):
     """A command-line argument that cannot be used; the message says which and why."""
 
 
-def _config(path: Path | None) -> NavigatorConfig:
+def load_config_file(path: Path | None) -> NavigatorConfig:
+    """The defaults, or the defaults overridden by the YAML file at ``path``."""
     return NavigatorConfig() if path is None else load_config(path)
 
 
@@ -80,7 +81,7 @@ def decide(
     if carmen_line is not None and carmen_line < 0:
         msg = f"--carmen-line must be >= 0, got {carmen_line}"
         raise InputError(msg)
-    config = _config(config_path)
+    config = load_config_file(config_path)
     scan = load_scan(scan_path, carmen_line)
     pipeline = ScanPipeline(config, planner)
     decision = pipeline.decide(scan)
@@ -127,7 +128,7 @@ def figures(out: Path, *, config_path: Path | None = None) -> int:
     """``navigator figures``: the paper's figures 3, 6 and 7 on a built-in scene."""
     from navigator.viz import figures as fig  # noqa: PLC0415 -- matplotlib only when plotting
 
-    config = _config(config_path)
+    config = load_config_file(config_path)
     scene = BUILTIN_SCENES[0]
     scan = builtin_scan(scene, config)
     decision = ScanPipeline(config).decide(scan)
@@ -169,7 +170,7 @@ def bench_core(
     if repeats < 1:
         msg = f"--repeats must be >= 1, got {repeats}"
         raise InputError(msg)
-    config = _config(config_path)
+    config = load_config_file(config_path)
     source, scans = _core_bench_scans(config, scans_path)
     pipeline = ScanPipeline(config)
     for scan in scans:  # warm-up: tables built, caches filled, code paths touched

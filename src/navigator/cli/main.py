@@ -13,10 +13,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from navigator import __version__
-from navigator.cli import commands
+from navigator.cli import commands, sim_commands
 from navigator.config import ConfigError
 from navigator.record.scan_files import ScanFileError
 from navigator.registry import RegistryError
+from navigator.sim.course import CourseError
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -26,6 +27,7 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
     ConfigError,
     ScanFileError,
     RegistryError,
+    CourseError,
     commands.InputError,
 )
 
@@ -83,6 +85,66 @@ def build_parser() -> argparse.ArgumentParser:
     core.set_defaults(
         run=lambda a: commands.bench_core(
             as_json=a.json, repeats=a.repeats, scans_path=a.scans, config_path=a.config
+        )
+    )
+
+    simulate = sub.add_parser("sim", help="drive a course closed-loop on the simulator")
+    simulate.add_argument(
+        "--course",
+        default=sim_commands.DEFAULT_COURSE,
+        help=f"course file or built-in name (default {sim_commands.DEFAULT_COURSE}; "
+        "see `navigator course list`)",
+    )
+    simulate.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    simulate.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
+    simulate.add_argument("--out", type=Path, help="folder for summary.json and trajectory.png")
+    simulate.add_argument("--json", action="store_true", help="print the summary as JSON")
+    _add_config(simulate)
+    simulate.set_defaults(
+        run=lambda a: sim_commands.sim(
+            a.course,
+            seed=a.seed,
+            planner=a.planner,
+            out=a.out,
+            as_json=a.json,
+            config_path=a.config,
+        )
+    )
+
+    course = sub.add_parser("course", help="generate, list and draw courses")
+    course_sub = course.add_subparsers(dest="course_command", required=True, metavar="ACTION")
+    generate = course_sub.add_parser("generate", help="write a generated IGVC-like course")
+    generate.add_argument("--kind", default="autonomous", help="autonomous, debris or leader")
+    generate.add_argument("--seed", type=int, default=0)
+    generate.add_argument("--length", type=float, help="route length [m] (default: drawn)")
+    generate.add_argument("--out", type=Path, required=True, help="course YAML file to write")
+    generate.set_defaults(
+        run=lambda a: sim_commands.course_generate(a.kind, a.seed, a.out, a.length)
+    )
+    listing = course_sub.add_parser("list", help="the built-in courses")
+    listing.set_defaults(run=lambda _: sim_commands.course_list())
+    show = course_sub.add_parser("show", help="draw a course to a PNG")
+    show.add_argument("course", help="course file or built-in name")
+    show.add_argument("--out", type=Path, required=True, help="PNG to write")
+    show.set_defaults(run=lambda a: sim_commands.course_show(a.course, a.out))
+
+    courses = bench_sub.add_parser("courses", help="many generated courses, in parallel")
+    courses.add_argument("--kind", default="autonomous", help="course kind (default autonomous)")
+    courses.add_argument("--n", type=int, default=50, help="number of courses (default 50)")
+    courses.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    courses.add_argument("--workers", type=int, help="processes (default: one per core)")
+    courses.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
+    courses.add_argument("--json", action="store_true", help="print the report as JSON")
+    _add_config(courses)
+    courses.set_defaults(
+        run=lambda a: sim_commands.bench_courses(
+            kind=a.kind,
+            n=a.n,
+            seed=a.seed,
+            workers=a.workers,
+            planner=a.planner,
+            as_json=a.json,
+            config_path=a.config,
         )
     )
 

@@ -346,11 +346,18 @@ def _median_spread(histograms: FloatArray) -> tuple[list[float], list[float]]:
     A quantile q of a histogram is the first level whose cumulative count reaches q x total
     (the lower quantile, as the values are whole levels).
     """
+    rows = histograms.shape[0]
     cumulative = np.cumsum(histograms, axis=1)
-    targets = cumulative[:, -1:] * _QUARTILES  # (channels, 3)
-    levels = np.count_nonzero(cumulative[:, None, :] < targets[:, :, None], axis=2)
-    spread = np.maximum(1.0, (levels[:, 2] - levels[:, 0]) / 1.349)
-    return [float(v) for v in levels[:, 1]], [float(v) for v in spread]
+    totals = cumulative[:, -1]
+    # one searchsorted for all rows: row r is lifted by r x (largest total + 1), keeping the
+    # concatenated cumulative counts increasing
+    lift = (float(totals.max()) + 1.0) * np.arange(rows)
+    flat = (cumulative + lift[:, None]).ravel()
+    targets = (totals[:, None] * _QUARTILES + lift[:, None]).ravel()
+    levels = np.searchsorted(flat, targets, side="left") - 256 * np.repeat(np.arange(rows), 3)
+    q = levels.reshape(rows, 3)
+    spread = np.maximum(1.0, (q[:, 2] - q[:, 0]) / 1.349)
+    return [float(v) for v in q[:, 1]], [float(v) for v in spread]
 
 
 @functools.lru_cache(maxsize=16)

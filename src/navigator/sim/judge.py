@@ -10,8 +10,13 @@ The rules, checked in this order; the first that holds ends the run:
 6. ``timeout``: simulated time reached ``time_limit``.
 
 Progress is the arc length of the route point closest to base_link, searched only within
-``progress_window`` metres of arc length of the previous progress, so that a route which
-doubles back is not short-cut onto its other leg. Touching counts as contact everywhere
+``progress_window`` (1 m) of arc length either side of the previous progress, so that a
+route which doubles back is not short-cut onto its other leg: progress can only slide along
+the route, never hop across to a stretch that happens to lie near. At 100 Hz the window
+still lets progress move 100 m/s, far above the vehicle's top speed, so the judge expects
+continuous motion (a pose that jumps metres between steps is followed only gradually). At
+t = 0 progress is the projection of the course's start onto the first half of the route
+(so a loop, whose end comes back to its start, starts at 0, not at its end). Touching counts as contact everywhere
 (``<=``): a rule is meant to hold as soon as the two things meet.
 
 The judge runs at the physics rate (>= 100 Hz of simulated time), so the per-step work is
@@ -65,7 +70,7 @@ class JudgeParams:
 
     stuck_window: float = 20.0  # [s]
     stuck_min_progress: float = 0.5  # [m] progress needed within stuck_window
-    progress_window: float = 5.0  # [m] arc length searched either side of the last progress
+    progress_window: float = 1.0  # [m] arc length searched either side of the last progress
 
     def __post_init__(self) -> None:
         for name in ("stuck_window", "stuck_min_progress", "progress_window"):
@@ -107,9 +112,9 @@ class Judge:
         self._lines = SegmentGrid(course.lines, reach=course.line_width / 2 + 1e-6)
         self._route = RouteTrack(course.route)
         self._goal = course.goal
-        # Progress starts where the start pose projects near the route's beginning.
+        # Progress starts where the start pose projects onto the route's first half.
         self._progress, _ = self._route.project(
-            course.start.x, course.start.y, 0.0, self.params.progress_window
+            course.start.x, course.start.y, 0.0, self._route.length / 2
         )
         # The run starts at t = 0 at the course's start pose (course-format.md, "start").
         self._history: deque[tuple[float, float]] = deque([(0.0, self._progress)])

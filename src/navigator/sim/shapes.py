@@ -332,7 +332,13 @@ class RouteTrack:
         deltas = self.deltas[i0:i1]
         px = x - starts[:, 0]
         py = y - starts[:, 1]
-        t = np.clip((px * deltas[:, 0] + py * deltas[:, 1]) / self.length2[i0:i1], 0.0, 1.0)
+        t = (px * deltas[:, 0] + py * deltas[:, 1]) / self.length2[i0:i1]
+        # Only the part of each segment inside the window counts: one long segment may
+        # reach far beyond it (the far leg of a hairpin, say).
+        lengths = np.maximum(self.lengths[i0:i1], 1e-300)
+        t_lo = np.maximum((s_lo - self.s_start[i0:i1]) / lengths, 0.0)
+        t_hi = np.minimum((s_hi - self.s_start[i0:i1]) / lengths, 1.0)
+        t = np.minimum(np.maximum(t, t_lo), np.maximum(t_hi, t_lo))
         d2 = (px - t * deltas[:, 0]) ** 2 + (py - t * deltas[:, 1]) ** 2
         k = int(np.argmin(d2))
         s = float(self.s_start[i0 + k] + t[k] * self.lengths[i0 + k])

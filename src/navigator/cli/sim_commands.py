@@ -1,0 +1,254 @@
+"""``navigator sim``, ``navigator course ...`` and ``navigator bench courses``."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from navigator.cli.commands import InputError, load_config_file
+from navigator.config import NavigatorConfig
+from navigator.sim import (
+    Course,
+    builtin_course,
+    generate_course,
+    generator_kinds,
+    list_builtin_courses,
+    load_course,
+    write_course,
+)
+from navigator.sim.runner import RunResult, run_course
+
+DEFAULT_COURSE = "short"
+
+
+def resolve_course(spec: str) -> Course:
+    """A course file (if ``spec`` is a path that exists, or ends in .yaml) or a built-in name."""
+    path = Path(spec)
+    if path.suffix in {".yaml", ".yml"} or path.is_file():
+        return load_course(path)
+    return builtin_course(spec)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write ``path`` whole or not at all (a temporary file in the same folder, renamed)."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        Path(temporary).replace(path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_run_outputs(result: RunResult, course: Course, out: Path) -> list[Path]:
+    """``summary.json`` and ``trajectory.png`` into ``out``, each written atomically."""
+    from navigator.viz.course_figure import save_course_png  # noqa: PLC0415 -- plotting only here
+
+    out.mkdir(parents=True, exist_ok=True)
+    summary = out / "summary.json"
+    _atomic_write(summary, (json.dumps(result.summary, indent=2) + "\n").encode())
+    trajectory = out / "trajectory.png"
+    handle, temporary = tempfile.mkstemp(dir=out, prefix=".trajectory.", suffix=".png")
+    os.close(handle)
+    try:
+        rows = result.trajectory
+        s = result.summary
+        save_course_png(
+            course,
+            temporary,
+            rows[:, [1, 2, 4]],
+            outcome=f"{result.outcome}: {result.detail}" if result.detail else str(result.outcome),
+            title=(
+                f"{course.name}: {s['outcome']} after {s['progress_m']:.1f} of "
+                f"{s['route_length_m']:.1f} m, mean {s['mean_speed_mps']:.2f} m/s"
+            ),
+        )
+        Path(temporary).replace(trajectory)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return [summary, trajectory]
+
+
+def describe_run(summary: dict[str, Any]) -> str:
+    """The one-line result of a run."""
+    return (
+        f"{summary['course']}: {summary['outcome']} ({summary['detail'] or 'ok'}), progress "
+        f"{summary['progress_m']:.1f} / {summary['route_length_m']:.1f} m in "
+        f"{summary['sim_time_s']:.1f} s, mean speed {summary['mean_speed_mps']:.2f} m/s, "
+        f"{summary['real_time_factor']:.1f}x real time"
+    )
+
+
+def sim(
+    course_spec: str,
+    *,
+    seed: int = 0,
+    planner: str = "alleyway",
+    out: Path | None = None,
+    as_json: bool = False,
+    config_path: Path | None = None,
+) -> int:
+    """``navigator sim``: one closed-loop run on the simulator."""
+    config = load_config_file(config_path)
+    course = resolve_course(course_spec)
+    result = run_course(course, config, seed=seed, planner=planner)
+    written = write_run_outputs(result, course, out) if out is not None else []
+    if as_json:
+        print(json.dumps(result.summary))
+    else:
+        print(describe_run(result.summary))
+        for path in written:
+            print(f"wrote {path}")
+    return 0
+
+
+def course_generate(kind: str, seed: int, out: Path, length: float | None = None) -> int:
+    """``navigator course generate``."""
+    if kind not in generator_kinds():
+        msg = f"unknown course kind {kind!r} (known: {', '.join(generator_kinds())})"
+        raise InputError(msg)
+    course = generate_course(kind, seed, length=length)
+    write_course(course, out)
+    print(
+        f"wrote {out}: {course.name}, {len(course.obstacles)} obstacles, {len(course.potholes)} potholes"
+    )
+    return 0
+
+
+def course_list() -> int:
+    """``navigator course list``."""
+    for name in list_builtin_courses():
+        course = builtin_course(name)
+        print(f"{name:10s} {course.description}")
+    return 0
+
+
+def course_show(spec: str, out: Path) -> int:
+    """``navigator course show``: draw a course to a PNG."""
+    from navigator.viz.course_figure import save_course_png  # noqa: PLC0415 -- plotting only here
+
+    course = resolve_course(spec)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_course_png(course, out)
+    print(f"wrote {out}")
+    return 0
+
+
+# --- bench courses -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class _Job:
+    kind: str
+    seed: int
+    planner: str
+    config: NavigatorConfig
+
+
+def _run_job(job: _Job) -> dict[str, Any]:
+    course = generate_course(job.kind, job.seed)
+    return run_course(course, job.config, seed=job.seed, planner=job.planner).summary
+
+
+def _progress_bar(done: int, total: int, started: float) -> None:
+    width = 30
+    filled = width * done // total
+    elapsed = time.perf_counter() - started
+    eta = elapsed / done * (total - done) if done else 0.0
+    sys.stderr.write(
+        f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} courses, "
+        f"{elapsed:.0f} s elapsed, ~{eta:.0f} s left "
+    )
+    sys.stderr.flush()
+
+
+def bench_courses(
+    *,
+    kind: str,
+    n: int,
+    seed: int,
+    workers: int | None = None,
+    planner: str = "alleyway",
+    as_json: bool = False,
+    config_path: Path | None = None,
+) -> int:
+    """``navigator bench courses``: n generated courses in parallel processes."""
+    if n < 1:
+        msg = f"--n must be >= 1, got {n}"
+        raise InputError(msg)
+    if kind not in generator_kinds():
+        msg = f"unknown course kind {kind!r} (known: {', '.join(generator_kinds())})"
+        raise InputError(msg)
+    config = load_config_file(config_path)
+    jobs = [_Job(kind, seed + i, planner, config) for i in range(n)]
+    worker_count = workers if workers is not None else min(n, os.cpu_count() or 1)
+    if worker_count < 1:
+        msg = f"--workers must be >= 1, got {worker_count}"
+        raise InputError(msg)
+    started = time.perf_counter()
+    summaries: list[dict[str, Any]] = []
+    with ProcessPoolExecutor(max_workers=worker_count) as pool:
+        futures = [pool.submit(_run_job, job) for job in jobs]
+        for future in as_completed(futures):
+            summaries.append(future.result())
+            _progress_bar(len(summaries), n, started)
+    sys.stderr.write("\n")
+    summaries.sort(key=lambda s: int(s["seed"]))
+    report = courses_report(summaries, kind=kind, seed=seed, planner=planner)
+    report["wall_time_s"] = time.perf_counter() - started
+    report["workers"] = worker_count
+    if as_json:
+        print(json.dumps(report))
+    else:
+        print(format_courses_table(report))
+        print(json.dumps({k: v for k, v in report.items() if k != "runs"}))
+    return 0
+
+
+def courses_report(
+    summaries: list[dict[str, Any]], *, kind: str, seed: int, planner: str
+) -> dict[str, Any]:
+    """The table's numbers as a JSON-able report (every run's summary included)."""
+    n = len(summaries)
+    outcomes = Counter(str(s["outcome"]) for s in summaries)
+    finished = outcomes.get("finished", 0)
+    speeds = [float(s["mean_speed_mps"]) for s in summaries]
+    progress = [float(s["progress_m"]) / float(s["route_length_m"]) for s in summaries]
+    return {
+        "benchmark": "courses",
+        "kind": kind,
+        "seed": seed,
+        "n": n,
+        "planner": planner,
+        "finished_pct": 100.0 * finished / n,
+        "mean_progress_pct": 100.0 * sum(progress) / n,
+        "outcomes": dict(sorted(outcomes.items())),
+        "collisions": outcomes.get("collision", 0),
+        "mean_speed_mps": sum(speeds) / n,
+        "real_time_factor_median": sorted(float(s["real_time_factor"]) for s in summaries)[n // 2],
+        "runs": summaries,
+    }
+
+
+def format_courses_table(report: dict[str, Any]) -> str:
+    """The human table of ``bench courses``."""
+    lines = [
+        f"{report['n']} {report['kind']} courses from seed {report['seed']}, planner "
+        f"{report['planner']}:",
+        f"  finished        {report['finished_pct']:6.1f} %",
+        f"  mean progress   {report['mean_progress_pct']:6.1f} % of the route",
+        f"  mean speed      {report['mean_speed_mps']:6.2f} m/s",
+        f"  real time       {report['real_time_factor_median']:6.1f}x (median run)",
+        "  outcomes        " + ", ".join(f"{k} {v}" for k, v in report["outcomes"].items()),
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,187 @@
+"""The Navigation Manager: the one loop that runs the stack (paper, section 2).
+
+Every sensor delivers timestamped samples at its own rate; the manager keeps the latest of
+each, knows how old each is, and on every cycle fuses what is fresh enough:
+
+* laser older than ``laser_stale`` (0.3 s) -> stop: the laser is the only sensor of 3-D
+  obstacles;
+* camera evidence older than ``camera_stale`` (0.5 s) -> fuse the laser alone, and cap the
+  speed at ``degraded_speed`` (lines and potholes are then unseen);
+* encoders older than ``encoder_stale`` (0.2 s) -> stop: the motor controller is not
+  answering.
+
+It also owns the run state: ``idle`` until started, ``running``, ``stopped`` (by the user)
+and ``estop`` (emergency stop, until cleared by a new start). Each transition is logged
+(``logging`` and :attr:`NavigationManager.transitions`). Outside ``running`` the command is
+always a stop.
+
+The manager does no I/O itself: the simulator or the hardware loop feeds it samples and
+sends its commands on.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass
+
+from navigator.config import NavigatorConfig
+from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
+from navigator.planning import PlanResult, make_planner
+from navigator.types import EncoderReading, LaserScan, PolarHistogram, SteeringCommand
+
+log = logging.getLogger("navigator.manager")
+
+
+class RunState(enum.StrEnum):
+    """Where the run is."""
+
+    IDLE = "idle"
+    RUNNING = "running"
+    STOPPED = "stopped"
+    ESTOP = "estop"
+
+
+@dataclass(frozen=True, slots=True)
+class ManagerParams:
+    """Staleness limits [s] and the degraded-mode speed cap [m/s]."""
+
+    laser_stale: float = 0.3
+    camera_stale: float = 0.5
+    encoder_stale: float = 0.2
+    degraded_speed: float = 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """One change of run state."""
+
+    stamp: float
+    before: RunState
+    after: RunState
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class CycleResult:
+    """What one cycle decided, and on what."""
+
+    stamp: float
+    command: SteeringCommand
+    state: RunState
+    laser: PolarHistogram | None  # None: no fresh laser, the vehicle stops
+    vision: PolarHistogram | None  # None: no fresh camera evidence (or no cameras)
+    plan: PlanResult | None  # None when the cycle stopped before planning
+    laser_age: float  # [s] inf: never received
+    camera_age: float
+    encoder_age: float
+    note: str  # why the command is what it is, beyond the planner's own reason
+
+
+@dataclass(frozen=True, slots=True)
+class _Stamped:
+    stamp: float
+    histogram: PolarHistogram
+
+
+class NavigationManager:
+    """Latest-sample buffers, staleness rules, run state, and the fused planning cycle."""
+
+    def __init__(
+        self,
+        config: NavigatorConfig,
+        planner: str = "alleyway",
+        params: ManagerParams | None = None,
+        *,
+        expect_cameras: bool = True,
+    ) -> None:
+        self.config = config
+        self.params = params if params is not None else ManagerParams()
+        self.expect_cameras = expect_cameras
+        self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
+        self.planner = make_planner(planner, config)
+        self.state = RunState.IDLE
+        self.transitions: list[Transition] = []
+        self._laser: _Stamped | None = None
+        self._vision: _Stamped | None = None
+        self._encoder_stamp = -math.inf
+
+    # --- run state ---------------------------------------------------------------------
+
+    def _go(self, stamp: float, after: RunState, reason: str) -> None:
+        if after == self.state:
+            return
+        transition = Transition(stamp, self.state, after, reason)
+        self.transitions.append(transition)
+        log.info("t=%.3f s: %s -> %s (%s)", stamp, transition.before, after, reason)
+        self.state = after
+
+    def start(self, stamp: float, reason: str = "start") -> None:
+        """Begin (or resume) driving; also clears an emergency stop."""
+        self._go(stamp, RunState.RUNNING, reason)
+
+    def stop(self, stamp: float, reason: str = "stop") -> None:
+        """Stop driving (a normal stop)."""
+        self._go(stamp, RunState.STOPPED, reason)
+
+    def emergency_stop(self, stamp: float, reason: str) -> None:
+        """Stop at once and stay stopped until :meth:`start`."""
+        self._go(stamp, RunState.ESTOP, reason)
+
+    # --- samples -------------------------------------------------------------------------
+
+    def on_scan(self, scan: LaserScan) -> PolarHistogram:
+        """A laser scan (stamped when it was taken); returns its histogram."""
+        histogram = self.histogrammer.histogram(scan)
+        self._laser = _Stamped(scan.stamp, histogram)
+        return histogram
+
+    def on_vision(self, stamp: float, histogram: PolarHistogram | None) -> None:
+        """The vision histogram of the frames taken at ``stamp``; None: no usable evidence."""
+        self._vision = None if histogram is None else _Stamped(stamp, histogram)
+
+    def on_encoders(self, reading: EncoderReading) -> None:
+        """Encoder counts arrived (the motor controller is alive)."""
+        self._encoder_stamp = reading.stamp
+
+    # --- the cycle -----------------------------------------------------------------------
+
+    def cycle(self, now: float) -> CycleResult:
+        """Fuse the latest samples and plan (or stop), as the staleness rules say."""
+        p = self.params
+        laser_age = now - self._laser.stamp if self._laser is not None else math.inf
+        camera_age = now - self._vision.stamp if self._vision is not None else math.inf
+        encoder_age = now - self._encoder_stamp
+        stop = SteeringCommand(0.0, 0.0)
+
+        def stopped(note: str) -> CycleResult:
+            return CycleResult(
+                now, stop, self.state, None, None, None, laser_age, camera_age, encoder_age, note
+            )
+
+        if self.state != RunState.RUNNING:
+            return stopped(f"state {self.state}")
+        if self._laser is None or laser_age > p.laser_stale:
+            return stopped(f"laser stale ({laser_age:.2f} s > {p.laser_stale} s): stop")
+        if encoder_age > p.encoder_stale:
+            return stopped(f"encoders stale ({encoder_age:.2f} s > {p.encoder_stale} s): stop")
+        laser = self._laser.histogram
+        vision = (
+            self._vision.histogram
+            if self._vision is not None and camera_age <= p.camera_stale
+            else None
+        )
+        fused = laser if vision is None else fuse_histograms(laser, vision)
+        plan = self.planner.plan(fused)
+        command = plan.command
+        note = ""
+        if vision is None and self.expect_cameras:
+            note = f"camera stale ({camera_age:.2f} s): laser only, speed capped"
+            if command.speed > p.degraded_speed:
+                # Keep the arc: scale both, as the wheels' saturation does.
+                scale = p.degraded_speed / command.speed
+                command = SteeringCommand(command.speed * scale, command.turn_rate * scale)
+        return CycleResult(
+            now, command, self.state, laser, vision, plan, laser_age, camera_age, encoder_age, note
+        )

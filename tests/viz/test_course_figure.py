@@ -1,0 +1,68 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from navigator.sim.builtin import builtin_course
+from navigator.sim.course import Box, Course, Leader, Pothole, Wall
+from navigator.types import Pose2D
+from navigator.viz.course_figure import draw_course, save_course_png
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def every_kind() -> Course:
+    return Course(
+        name="all",
+        description="every kind of thing",
+        route=((0.0, 0.0), (20.0, 0.0)),
+        start=Pose2D(),
+        lines=(((0.0, 1.5), (20.0, 1.5)), ((0.0, -1.5), (20.0, -1.5))),
+        obstacles=(
+            *builtin_course("straight").obstacles,
+            Box(12.0, 0.5, 0.4, 0.3, 0.4, 0.3),
+            Wall(((18.0, 2.0), (18.0, 0.5)), 0.1, 1.0),
+        ),
+        potholes=(Pothole(15.0, -0.5, 0.3),),
+        leader=Leader(((3.0, 0.0), (20.0, 0.0)), 1.0, 0.3, 2.0),
+    )
+
+
+def test_draw_course_puts_every_thing_on_the_axes() -> None:
+    figure, ax = plt.subplots()
+    try:
+        draw_course(every_kind(), ax)
+        # 2 barrels, 1 box, 1 wall segment, 1 pothole, the leader, the goal circle.
+        assert len(ax.patches) == 7
+        assert len(ax.lines) == 4  # 2 painted lines, the route, the leader's path
+        x0, x1 = ax.get_xlim()
+        assert x0 <= 0.0
+        assert x1 >= 20.0
+    finally:
+        plt.close(figure)
+
+
+def test_save_png_with_a_speed_coloured_trajectory(tmp_path: Path) -> None:
+    xs = np.linspace(0.0, 9.0, 50)
+    trajectory = np.column_stack((xs, 0.2 * np.sin(xs), np.linspace(0.0, 1.5, 50)))
+    path = save_course_png(every_kind(), tmp_path / "run.png", trajectory, outcome="collision")
+    data = path.read_bytes()
+    assert data.startswith(PNG_MAGIC)
+    assert len(data) > 10_000
+
+
+def test_save_png_without_trajectory_and_with_xy_only(tmp_path: Path) -> None:
+    course = builtin_course("s-curve")
+    assert save_course_png(course, tmp_path / "a.png").read_bytes().startswith(PNG_MAGIC)
+    xy = np.array(course.route[:40])
+    out = save_course_png(course, tmp_path / "b.png", xy, outcome="finished", title="t")
+    assert out.read_bytes().startswith(PNG_MAGIC)
+
+
+def test_a_bad_trajectory_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"trajectory must be .* got \(5, 4\)"):
+        save_course_png(every_kind(), tmp_path / "c.png", np.zeros((5, 4)))
+    assert not (tmp_path / "c.png").exists()
