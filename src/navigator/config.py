@@ -378,13 +378,22 @@ class VisionParams:
     hue_min_saturation: int = 50
     hue_min_value: int = 60
     shadow_sigmas: float = 2.5
-    # bright-white test (paint, white stripes): whiteness W = V - S (bright and unsaturated)
-    # above the grass's median W by this many spreads, the threshold clamped to fixed
-    # bounds, and a saturation no higher than white_max_saturation
+    # bright-white tests (paint, white stripes) on the whiteness W = V - S (bright and
+    # unsaturated), at saturations up to white_max_saturation:
+    # global: W above the grass's median by white_sigmas spreads, clamped to fixed bounds
     white_sigmas: float = 2.5
     white_floor: float = 120.0
     white_ceiling: float = 200.0
     white_max_saturation: int = 60
+    # local: W above its own mean over a window (a lane-marking top-hat: faint, worn paint
+    # is whiter than the grass around it even where brighter grass far away is not) by
+    # white_local_sigmas spreads of that contrast on grass, and W above the grass median by
+    # white_local_min_sigmas spreads (so that lit grass beside a shadow is not "white")
+    white_local_window: int = 25  # [pixels at the segmentation resolution], > 2 line widths
+    white_local_smooth: int = 3  # [pixels] W is first averaged over this (< a line's width)
+    white_local_sigmas: float = 3.0
+    white_local_floor: float = 10.0
+    white_local_min_sigmas: float = 1.0
     # orange test (construction barrels), independent of the grass model
     orange_hue_min_deg: float = 0.0
     orange_hue_max_deg: float = 45.0

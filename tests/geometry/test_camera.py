@@ -21,13 +21,23 @@ from navigator.geometry.frames import RigidTransform
 
 # The 2019 calibration of RoboJackets' centre camera (shared/data/camera/igvc2019-center).
 JESSII_2019 = Intrinsics(
-    640, 480, 632.669618, 636.320948, 309.950711, 248.322083, (0.1661, -0.220931, 0.020491, -0.002593, 0.0)
+    640,
+    480,
+    632.669618,
+    636.320948,
+    309.950711,
+    248.322083,
+    (0.1661, -0.220931, 0.020491, -0.002593, 0.0),
 )
 IDEAL = Intrinsics(640, 480, 500.0, 500.0, 319.5, 239.5)
 
 
-def mounted(intrinsics: Intrinsics, x: float, y: float, z: float, pitch_deg: float, yaw_deg: float = 0.0) -> PinholeCamera:
-    mount = RigidTransform.from_xyz_rpy(x, y, z, 0.0, math.radians(pitch_deg), math.radians(yaw_deg))
+def mounted(
+    intrinsics: Intrinsics, x: float, y: float, z: float, pitch_deg: float, yaw_deg: float = 0.0
+) -> PinholeCamera:
+    mount = RigidTransform.from_xyz_rpy(
+        x, y, z, 0.0, math.radians(pitch_deg), math.radians(yaw_deg)
+    )
     return PinholeCamera("cam", intrinsics, mount)
 
 
@@ -52,7 +62,9 @@ def test_centre_pixel_of_a_pitched_yawed_camera_hits_the_ground_where_expected()
 def test_pixels_above_the_horizon_and_points_behind_are_invalid() -> None:
     camera = mounted(IDEAL, 0.0, 0.0, 1.5, 10.0)
     horizon_row = 239.5 - 500.0 * math.tan(math.radians(10.0))  # 151.3
-    ground, valid = camera.ground_from_pixel([[319.5, horizon_row - 5.0], [319.5, horizon_row + 5.0]])
+    ground, valid = camera.ground_from_pixel(
+        [[319.5, horizon_row - 5.0], [319.5, horizon_row + 5.0]]
+    )
     assert not valid[0]
     assert np.isnan(ground[0]).all()
     assert valid[1]
@@ -131,7 +143,9 @@ def test_intrinsics_reject_bad_values() -> None:
         Intrinsics(640, 480, 500.0, 500.0, 319.5, 239.5, (0.1, 0.2, 0.3))
     with pytest.raises(CalibrationError, match="finite"):
         Intrinsics(640, 480, 500.0, 500.0, math.nan, 239.5)
-    assert not Intrinsics(640, 480, 500.0, 500.0, 319.5, 239.5, (0.0, 0.0, 0.0, 0.0, 0.0)).has_distortion
+    assert not Intrinsics(
+        640, 480, 500.0, 500.0, 319.5, 239.5, (0.0, 0.0, 0.0, 0.0, 0.0)
+    ).has_distortion
 
 
 def test_default_rig_cameras() -> None:
@@ -142,7 +156,10 @@ def test_default_rig_cameras() -> None:
     for camera, sign in ((left, 1.0), (right, -1.0)):
         ground, valid = camera.ground_from_pixel([[319.5, 239.5]])
         assert valid[0]
-        expected = [reach * math.cos(math.radians(20)), sign * (0.15 + reach * math.sin(math.radians(20)))]
+        expected = [
+            reach * math.cos(math.radians(20)),
+            sign * (0.15 + reach * math.sin(math.radians(20))),
+        ]
         np.testing.assert_allclose(ground[0], expected, atol=1e-9)
     # both see the ground 5 m ahead of the laser (x = 5.35) straight ahead: the views overlap
     for camera in (left, right):
@@ -179,7 +196,12 @@ distortion_coefficients:
 def test_camera_info_loads_and_a_relative_path_resolves_against_base_dir(tmp_path: Path) -> None:
     (tmp_path / "cam.yaml").write_text(CAMERA_INFO, encoding="utf-8")
     intrinsics = load_camera_info(tmp_path / "cam.yaml")
-    assert (intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy) == (600.0, 610.0, 320.0, 240.0)
+    assert (intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy) == (
+        600.0,
+        610.0,
+        320.0,
+        240.0,
+    )
     assert intrinsics.distortion == (0.1, -0.05, 0.0, 0.0, 0.0)
     params = CameraParams(camera_id="c", calibration_file="cam.yaml", mount=CameraMount(z=1.2))
     camera = camera_from_params(params, base_dir=tmp_path)
@@ -192,12 +214,23 @@ def test_camera_info_loads_and_a_relative_path_resolves_against_base_dir(tmp_pat
     [
         (CAMERA_INFO.replace("image_width: 640\n", ""), "image_width"),
         (CAMERA_INFO.replace("image_height: 480", "image_height: tall"), "image_height"),
-        (CAMERA_INFO.replace("[600.0, 0.0, 320.0, 0.0, 610.0, 240.0, 0.0, 0.0, 1.0]", "[600.0, 0.0]"), "camera_matrix.data"),
+        (
+            CAMERA_INFO.replace(
+                "[600.0, 0.0, 320.0, 0.0, 610.0, 240.0, 0.0, 0.0, 1.0]", "[600.0, 0.0]"
+            ),
+            "camera_matrix.data",
+        ),
         (CAMERA_INFO.replace("[600.0, 0.0, 320.0,", "[600.0, 5.0, 320.0,"), "camera_matrix.data"),
         (CAMERA_INFO.replace("610.0", "x"), "camera_matrix.data"),
         (CAMERA_INFO.replace("plumb_bob", "equidistant"), "distortion_model"),
-        (CAMERA_INFO.replace("[0.1, -0.05, 0.0, 0.0, 0.0]", "[0.1, -0.05, 0.0]"), "distortion_coefficients.data"),
-        (CAMERA_INFO.replace("  data: [0.1, -0.05, 0.0, 0.0, 0.0]\n", ""), "distortion_coefficients"),
+        (
+            CAMERA_INFO.replace("[0.1, -0.05, 0.0, 0.0, 0.0]", "[0.1, -0.05, 0.0]"),
+            "distortion_coefficients.data",
+        ),
+        (
+            CAMERA_INFO.replace("  data: [0.1, -0.05, 0.0, 0.0, 0.0]\n", ""),
+            "distortion_coefficients",
+        ),
     ],
 )
 def test_a_bad_camera_info_names_the_file_and_key(tmp_path: Path, text: str, key: str) -> None:
@@ -230,5 +263,10 @@ def test_the_recorded_calibrations_load(shared_data: Path) -> None:
     k2019 = load_camera_info(folder / "usb_cam_center_2019-06-07.yaml")
     assert k2019 == JESSII_2019
     k2022 = load_camera_info(folder / "cam_center_2022-05.yaml")
-    assert (k2022.fx, k2022.fy, k2022.cx, k2022.cy) == (415.595987, 417.25183, 305.457652, 270.509128)
+    assert (k2022.fx, k2022.fy, k2022.cx, k2022.cy) == (
+        415.595987,
+        417.25183,
+        305.457652,
+        270.509128,
+    )
     assert k2022.distortion == (0.067308, -0.080053, 0.001156, -0.000402, 0.0)

@@ -66,15 +66,21 @@ def test_rotation_is_orthonormal_and_rpy_round_trips(roll: float, pitch: float, 
 @settings(max_examples=50)
 @given(coords, coords, coords, angles, small_pitch, angles, coords, coords, coords)
 def test_transform_inverse_and_composition(
-    x: float, y: float, z: float, roll: float, pitch: float, yaw: float, px: float, py: float, pz: float
+    x: float,
+    y: float,
+    z: float,
+    roll: float,
+    pitch: float,
+    yaw: float,
+    px: float,
+    py: float,
+    pz: float,
 ) -> None:
     a2b = RigidTransform.from_xyz_rpy(x, y, z, roll, pitch, yaw)
     point = np.array([px, py, pz])
     np.testing.assert_allclose(a2b.inverse().apply(a2b.apply(point)), point, atol=1e-9)
     b2c = RigidTransform.from_xyz_rpy(1.0, -2.0, 0.5, 0.1, 0.2, 0.3)
-    np.testing.assert_allclose(
-        a2b.then(b2c).apply(point), b2c.apply(a2b.apply(point)), atol=1e-9
-    )
+    np.testing.assert_allclose(a2b.then(b2c).apply(point), b2c.apply(a2b.apply(point)), atol=1e-9)
     np.testing.assert_allclose(a2b.as_matrix() @ [*point, 1.0], [*a2b.apply(point), 1.0], atol=1e-9)
 
 

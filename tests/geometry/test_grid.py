@@ -41,7 +41,9 @@ def test_cells_are_laid_out_like_a_map_with_forward_up_and_left_left() -> None:
 
 
 @given(st.integers(1, 5), st.integers(0, 20), st.integers(0, 30))
-def test_grid_pixel_mapping_puts_sub_cell_centres_inside_their_cells(subcells: int, row: int, col: int) -> None:
+def test_grid_pixel_mapping_puts_sub_cell_centres_inside_their_cells(
+    subcells: int, row: int, col: int
+) -> None:
     geometry = GridGeometry(rows=21, cols=31, cell_size=0.06, x_max=1.26, y_max=0.93)
     fine_row, fine_col = row * subcells + subcells // 2, col * subcells + subcells // 2
     x, y, _ = base_from_grid_pixel(geometry, subcells) @ [fine_col, fine_row, 1.0]

@@ -5,6 +5,8 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from navigator.config import LaserMount
 from navigator.sim.builtin import builtin_course
@@ -188,3 +190,99 @@ def test_params_are_checked() -> None:
         Lms200Params(range_noise=-0.1)
     with pytest.raises(ValueError, match="scan_rate"):
         Lms200Params(scan_rate=0.0)
+
+
+def brute_force_ranges(course: Course, pose: Pose2D, mount: LaserMount) -> np.ndarray:
+    """Every beam against every edge and circle, one at a time, in plain Python."""
+    ox = pose.x + math.cos(pose.yaw) * mount.x
+    oy = pose.y + math.sin(pose.yaw) * mount.x
+    edges: list[tuple[float, float, float, float]] = []
+    circles: list[tuple[float, float, float]] = []
+    for thing in course.obstacles:
+        if thing.height <= mount.z:
+            continue
+        if isinstance(thing, Barrel):
+            circles.append((thing.x, thing.y, thing.radius))
+            continue
+        rects = (
+            [(thing.x, thing.y, thing.length / 2, thing.width / 2, thing.yaw)]
+            if isinstance(thing, Box)
+            else list(thing.segment_boxes())
+        )
+        for cx, cy, hl, hw, yaw in rects:
+            c, s = math.cos(yaw), math.sin(yaw)
+            corners = [
+                (cx + a * hl * c - b * hw * s, cy + a * hl * s + b * hw * c)
+                for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+            ]
+            for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
+                edges.append((ax, ay, bx, by))
+    result = np.full(361, np.inf)
+    for i in range(361):
+        angle = pose.yaw + math.radians(-90.0 + 0.5 * i)
+        dx, dy = math.cos(angle), math.sin(angle)
+        best = math.inf
+        for cx, cy, r in circles:
+            b = dx * (cx - ox) + dy * (cy - oy)
+            disc = b * b - ((cx - ox) ** 2 + (cy - oy) ** 2 - r * r)
+            if disc >= 0.0 and b - math.sqrt(disc) >= 0.0:
+                best = min(best, b - math.sqrt(disc))
+        for ax, ay, bx, by in edges:
+            ex, ey = bx - ax, by - ay
+            denominator = dx * ey - dy * ex
+            if abs(denominator) < 1e-15:
+                continue
+            t = ((ax - ox) * ey - (ay - oy) * ex) / denominator  # along the beam
+            u = ((ax - ox) * dy - (ay - oy) * dx) / denominator  # along the edge
+            if t >= 0.0 and 0.0 <= u <= 1.0:
+                best = min(best, t)
+        result[i] = best if best <= 8.0 else np.inf
+    return result
+
+
+tall = st.floats(0.5, 2.0)
+things = st.one_of(
+    st.builds(Barrel, st.floats(-8, 8), st.floats(-8, 8), st.floats(0.05, 1.0), tall),
+    st.builds(
+        Box,
+        st.floats(-8, 8),
+        st.floats(-8, 8),
+        st.floats(0.05, 2.0),
+        st.floats(0.05, 2.0),
+        st.floats(-4, 4),
+        tall,
+    ),
+    st.builds(
+        Wall,
+        st.lists(st.tuples(st.floats(-8, 8), st.floats(-8, 8)), min_size=2, max_size=4).map(tuple),
+        st.floats(0.02, 0.3),
+        tall,
+    ),
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    obstacles=st.lists(things, min_size=1, max_size=6),
+    x=st.floats(-3, 3),
+    y=st.floats(-3, 3),
+    yaw=st.floats(-math.pi, math.pi),
+)
+def test_matches_brute_force_ray_casting(
+    obstacles: list[Obstacle], x: float, y: float, yaw: float
+) -> None:
+    course = Course(
+        name="r",
+        route=((20.0, 20.0), (30.0, 20.0)),
+        start=Pose2D(20.0, 20.0),
+        obstacles=tuple(obstacles),
+    )
+    pose = Pose2D(x, y, yaw)
+    laser = SimulatedLms200(course)
+    origin = laser.laser_pose(pose)
+    assume(not any(o.contains(origin.x, origin.y) for o in obstacles))
+    expected = brute_force_ranges(course, pose, LaserMount())
+    got = laser.true_ranges(pose)
+    assert np.array_equal(np.isinf(got), np.isinf(expected))
+    finite = np.isfinite(got)
+    assert got[finite] == pytest.approx(expected[finite], abs=1e-9)

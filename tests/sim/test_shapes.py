@@ -11,40 +11,59 @@ from navigator.config import VehicleParams
 from navigator.sim.builtin import builtin_course
 from navigator.sim.course import Barrel, Box, Course, Leader, Wall
 from navigator.sim.shapes import (
+    DiscGrid,
     Footprint,
     LeaderTrack,
     RouteTrack,
     SegmentGrid,
     course_solids,
-    footprint_box_distance,
-    footprint_circle_distance,
-    point_segment_distance,
+    footprint_box_gap,
+    footprint_circle_gap,
+    footprint_point_gap,
     to_base,
     to_world,
 )
-from navigator.types import Pose2D
+from navigator.types import FloatArray, Pose2D
+
+
+def point_segment_distance(
+    points: FloatArray, starts: FloatArray, deltas: FloatArray, length2: FloatArray
+) -> FloatArray:
+    """Brute force: distances (p, k) from points to segments ``starts + t deltas``."""
+    px = points[:, None, 0] - starts[None, :, 0]
+    py = points[:, None, 1] - starts[None, :, 1]
+    t = np.clip((px * deltas[None, :, 0] + py * deltas[None, :, 1]) / length2[None, :], 0.0, 1.0)
+    return np.asarray(np.hypot(px - t * deltas[None, :, 0], py - t * deltas[None, :, 1]))
 
 
 def test_crossing_box_without_corner_inside_is_still_an_overlap() -> None:
     # A long thin bar across the middle of the footprint: no corner of either shape lies
     # inside the other, so only the separating-axis test can see the overlap.
     footprint = Footprint.of(VehicleParams())
-    bar = np.array([[-0.325, 0.0, 2.0, 0.05, math.pi / 2]])
-    assert footprint_box_distance(footprint, Pose2D(), bar)[0] == 0.0
-    away = np.array([[-0.325, 3.0, 1.0, 0.05, 0.0]])  # along x, 3 m to the left
-    assert footprint_box_distance(footprint, Pose2D(), away)[0] == pytest.approx(3.0 - 0.05 - 0.475)
+    bar = (-0.325, 0.0, 2.0, 0.05, math.pi / 2)
+    assert footprint_box_gap(footprint, Pose2D(), bar) == 0.0
+    away = (-0.325, 3.0, 1.0, 0.05, 0.0)  # along x, 3 m to the left
+    assert footprint_box_gap(footprint, Pose2D(), away) == pytest.approx(3.0 - 0.05 - 0.475)
     # A diagonal box off the front-left corner: corner-to-edge distance by hand.
-    diagonal = np.array([[1.35, 1.475, math.sqrt(0.5), 0.1, -math.pi / 4]])
+    diagonal = (1.35, 1.475, math.sqrt(0.5), 0.1, -math.pi / 4)
     expected = math.hypot(1.0, 1.0) - 0.1  # from the footprint corner (0.35, 0.475)
-    assert footprint_box_distance(footprint, Pose2D(), diagonal)[0] == pytest.approx(expected)
+    assert footprint_box_gap(footprint, Pose2D(), diagonal) == pytest.approx(expected)
+    # The same in a moved and turned frame: only relative placement matters.
+    pose = Pose2D(4.0, -2.0, 0.7)
+    c, s = math.cos(0.7), math.sin(0.7)
+    x, y = 4.0 + c * 1.35 - s * 1.475, -2.0 + s * 1.35 + c * 1.475
+    moved = (x, y, math.sqrt(0.5), 0.1, 0.7 - math.pi / 4)
+    assert footprint_box_gap(footprint, pose, moved) == pytest.approx(expected)
 
 
 def test_circle_distance_in_a_rotated_frame() -> None:
     footprint = Footprint.of(VehicleParams())
     pose = Pose2D(5.0, 5.0, math.pi / 2)  # facing north: the front edge is at y = 5.35
-    circles = np.array([[5.0, 6.35, 0.5], [5.0 + 0.475 + 0.2, 5.0, 0.1]])
-    gaps = footprint_circle_distance(footprint, pose, circles)
-    assert gaps == pytest.approx([0.5, 0.1])
+    assert footprint_circle_gap(footprint, pose, 5.0, 6.35, 0.5) == pytest.approx(0.5)
+    # 0.2 m east of the right side (x = 5.475 when facing north).
+    assert footprint_circle_gap(footprint, pose, 5.675, 5.0, 0.1) == pytest.approx(0.1)
+    assert footprint_point_gap(footprint, pose, 5.0, 4.5) == 0.0  # inside
+    assert footprint_point_gap(footprint, pose, 5.0, 3.0) == pytest.approx(1.0)  # behind
 
 
 def test_solids_split_obstacles_into_circles_and_boxes() -> None:
@@ -97,8 +116,7 @@ def test_box_distance_matches_brute_force(
     # Sample both outlines densely: the least sampled distance bounds the exact one from
     # above, within the sample spacing; overlap shows as a box point inside the footprint.
     footprint = Footprint.of(VehicleParams())
-    box = np.array([[bx, by, hl, hw, yaw]])
-    exact = footprint_box_distance(footprint, Pose2D(), box)[0]
+    exact = footprint_box_gap(footprint, Pose2D(), (bx, by, hl, hw, yaw))
     u = np.linspace(-1.0, 1.0, 201)
     c, s = math.cos(yaw), math.sin(yaw)
     outline = []
@@ -143,6 +161,20 @@ def test_box_distance_matches_brute_force(
     assert exact >= sampled - spacing
 
 
+def test_disc_grid_lists_every_disc_within_reach() -> None:
+    rng = np.random.default_rng(2)
+    discs = [
+        (float(x), float(y), float(r))
+        for x, y, r in rng.uniform([0, 0, 0.1], [20, 20, 1.0], (40, 3))
+    ]
+    grid = DiscGrid(discs, reach=1.5)
+    for x, y in rng.uniform(-2, 22, (300, 2)):
+        near = set(grid.near(float(x), float(y)))
+        must = {i for i, (cx, cy, r) in enumerate(discs) if math.hypot(x - cx, y - cy) <= r + 1.5}
+        assert must <= near
+    assert grid.near(-50.0, -50.0) == ()
+
+
 def test_point_segment_distance_by_hand() -> None:
     starts = np.array([[0.0, 0.0], [0.0, 0.0]])
     deltas = np.array([[2.0, 0.0], [0.0, 0.0]])  # a segment and a point
@@ -165,7 +197,7 @@ def test_segment_grid_finds_everything_within_reach() -> None:
         brute = np.minimum(
             brute, point_segment_distance(points, a, d, (d**2).sum(axis=1)).min(axis=1)
         )
-    found = grid.nearest_distance(points)
+    found = np.array([grid.distance(float(x), float(y)) for x, y in points])
     near = brute <= 0.5
     assert near.sum() > 20  # the sample does probe the lines
     assert found[near] == pytest.approx(brute[near])

@@ -13,14 +13,18 @@ releases the GIL inside its calls):
    - of a hue far from the grass hue (beyond ``grass_hue_sigmas`` spreads plus a margin),
      where hue means something (saturated enough, and not in shadow: shadows are darker
      grass, so pixels much darker than the grass are not hue-tested), or
-   - bright white: whiter (W) than the grass by ``white_sigmas`` of its spread, within fixed
-     bounds, and not strongly saturated (paint, which on real fields is bluish-white and
-     mixed with grass blades, and white barrel stripes), or
+   - bright white, and not strongly saturated: either whiter (W) than the frame's grass by
+     ``white_sigmas`` of its spread (within fixed bounds: paint near the camera, white barrel
+     stripes), or whiter than the grass *around it*, W minus its mean over a window, by
+     ``white_local_sigmas`` spreads of that local contrast on grass (a top-hat, as lane
+     detectors use: worn paint on real fields is a bluish-white mixed with grass blades, no
+     whiter than the brightest grass elsewhere in the frame, but whiter than its
+     neighbourhood), or
    - orange (construction barrels), a fixed test that does not depend on the grass model.
 
-   The tests are per-channel look-up tables whose bits are combined across the channels,
-   so a frame costs one colour conversion, one subtraction and threshold, three table
-   look-ups and three bitwise operations.
+   The tests are per-plane look-up tables whose bits are combined across the planes, so a
+   frame costs a resize, a colour conversion, a box filter, two subtractions, five table
+   look-ups and four bitwise operations.
    A frame that is mostly black or blown out gives *no usable evidence* (its status says
    so) and its ground counts as unknown, never as free.
 2. **to ground**: each mask is remapped straight into the grid's sub-cell pixels (cell size
@@ -72,7 +76,7 @@ from navigator.types import (
 
 Int16Array = npt.NDArray[np.int16]
 
-_HUE_TEST, _WHITE_TEST, _ORANGE_TEST = 1, 2, 4
+_HUE_TEST, _WHITE_GLOBAL, _ORANGE_TEST, _WHITE_LOCAL = 1, 2, 4, 8
 _MAX_SUBCELLS = 8  # subcells**2 distinct levels must survive 8-bit area averaging
 _OUTSIDE = -16.0  # a remap coordinate outside every image: nothing is sampled there
 
@@ -94,7 +98,8 @@ class CameraStatus(enum.StrEnum):
 class GrassModel:
     """The grass colour of one frame: medians and robust spreads of hue [deg], S and V [0-255].
 
-    ``whiteness`` is the median of V - S (bright and unsaturated is white).
+    ``whiteness`` is the median of W = V - S (bright and unsaturated is white);
+    ``contrast_spread`` the spread of W above its local mean (the grass texture).
 
     ``from_prior`` is set when too few pixels looked like grass to estimate it, and the
     prior (the middle of the candidate box) stood in.
@@ -108,6 +113,7 @@ class GrassModel:
     value_spread: float
     whiteness: float
     whiteness_spread: float
+    contrast_spread: float
     candidate_fraction: float
     from_prior: bool
 
@@ -187,6 +193,9 @@ def check_params(params: VisionParams) -> None:
     if params.threads < 1:
         msg = f"vision.threads must be >= 1, got {params.threads}"
         raise ValueError(msg)
+    if params.white_local_window < 3:
+        msg = f"vision.white_local_window must be >= 3 pixels, got {params.white_local_window}"
+        raise ValueError(msg)
     if params.sample_step < 1:
         msg = f"vision.sample_step must be >= 1, got {params.sample_step}"
         raise ValueError(msg)
@@ -243,21 +252,30 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
     )
     step = params.sample_step
     sample_size = (max(1, small.shape[1] // step), max(1, small.shape[0] // step))
-    sample_bgr = _u8(cv2.resize(small, sample_size, interpolation=cv2.INTER_NEAREST)).reshape(-1, 3)
+    sample_bgr = _u8(cv2.resize(small, sample_size, interpolation=cv2.INTER_NEAREST))
     unusable = _unusable_status(sample_bgr, params)
     if unusable is not None:
         return Segmentation(unusable, None, None)
 
     hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    sample_hsv = _u8(cv2.cvtColor(sample_bgr.reshape(1, -1, 3), cv2.COLOR_BGR2HSV)).reshape(-1, 3)
-    grass = estimate_grass(sample_hsv, params)
-    lut_h, lut_s, lut_v, white_level = _frame_luts(grass, params)
     hue, saturation, value = cv2.split(hsv)
-    whiteness = cv2.subtract(value, saturation)
-    white = cv2.threshold(whiteness, white_level - 1, _WHITE_TEST, cv2.THRESH_BINARY)[1]
-    bits = cv2.bitwise_or(cv2.LUT(value, lut_v), white)
-    cv2.bitwise_and(bits, cv2.LUT(hue, lut_h), dst=bits)
-    cv2.bitwise_and(bits, cv2.LUT(saturation, lut_s), dst=bits)
+    # whiteness W = V - S, stored as W / 2 + 128 so that dull grass (S > V) is not clipped
+    whiteness = cv2.addWeighted(value, 0.5, saturation, -0.5, _WHITENESS_OFFSET)
+    window = (params.white_local_window, params.white_local_window)
+    smooth = (params.white_local_smooth, params.white_local_smooth)
+    # local contrast: the whiteness of a small neighbourhood (a line is wider than a grass
+    # blade) above that of the surrounding window
+    contrast = cv2.subtract(cv2.blur(whiteness, smooth), cv2.blur(whiteness, window))
+    grass = estimate_grass(
+        _u8(cv2.resize(hsv, sample_size, interpolation=cv2.INTER_NEAREST)),
+        _u8(cv2.resize(contrast, sample_size, interpolation=cv2.INTER_NEAREST)),
+        params,
+    )
+    luts = _frame_luts(grass, params)
+    white = cv2.bitwise_and(cv2.LUT(whiteness, luts.whiteness), cv2.LUT(contrast, luts.contrast))
+    bits = cv2.bitwise_or(cv2.LUT(value, luts.value), white)
+    cv2.bitwise_and(bits, cv2.LUT(hue, luts.hue), dst=bits)
+    cv2.bitwise_and(bits, cv2.LUT(saturation, luts.saturation), dst=bits)
     mask = _u8(cv2.threshold(bits, 0, 255, cv2.THRESH_BINARY)[1])
     marked = cv2.countNonZero(mask) / mask.size
     return Segmentation(CameraStatus.OK, mask, grass, marked)
@@ -287,14 +305,36 @@ def _hue_units(degrees: float) -> float:
     return degrees / 2.0  # OpenCV's 8-bit hue is degrees / 2, 0..179
 
 
-def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
-    """The grass colour of a frame from a sample of its HSV pixels ``(N, 3)`` (OpenCV units).
+_WHITENESS_OFFSET = 128.0
+
+
+def _whiteness_level(whiteness: float) -> int:
+    """The first 8-bit level of the W / 2 + 128 plane at or above a whiteness W = V - S."""
+    return max(0, min(255, math.ceil(0.5 * whiteness + _WHITENESS_OFFSET)))
+
+
+# The spread of the local contrast, a non-negative quantity that is 0 for about half of the
+# grass, is estimated from its upper quartile: for a zero-centred normal clipped at 0 the
+# 75th percentile is 0.674 standard deviations.
+_UPPER_QUARTILE_SIGMAS = 0.674
+
+
+def estimate_grass(
+    sample_hsv: UInt8Array, sample_contrast: UInt8Array, params: VisionParams
+) -> GrassModel:
+    """The grass colour of a frame from a sample of its HSV pixels and local white contrast.
+
+    Args:
+        sample_hsv: HSV pixels (OpenCV units), any shape ending in 3.
+        sample_contrast: the local whiteness contrast at the same pixels.
+        params: the prior box and fallback.
 
     Candidates are the pixels inside the prior box (hue range, minimum saturation and
     value); their medians and IQR / 1.349 spreads are the model. With fewer candidates
     than ``params.min_grass_fraction`` the prior box itself stands in.
     """
     pixels = np.ascontiguousarray(sample_hsv, dtype=np.uint8).reshape(1, -1, 3)
+    contrast = np.ascontiguousarray(sample_contrast, dtype=np.uint8).reshape(1, -1)
     low = (
         math.ceil(_hue_units(params.grass_hue_min_deg)),
         params.grass_min_saturation,
@@ -314,24 +354,29 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
             value_spread=32.0,
             whiteness=64.0,
             whiteness_spread=32.0,
+            contrast_spread=16.0,
             candidate_fraction=fraction,
             from_prior=True,
         )
     planes = [*cv2.split(pixels)]
-    planes.append(cv2.subtract(planes[2], planes[1]))  # whiteness V - S, saturating at 0
+    planes.append(cv2.addWeighted(planes[2], 0.5, planes[1], -0.5, _WHITENESS_OFFSET))
+    planes.append(contrast)
     histograms = np.stack(
         [cv2.calcHist([plane], [0], candidates, [256], [0, 256]).ravel() for plane in planes]
     ).astype(np.float64)
-    medians, spreads = _median_spread(histograms)
+    quartiles = _quartiles(histograms)
+    medians = quartiles[:, 1]
+    spreads = np.maximum(1.0, (quartiles[:, 2] - quartiles[:, 0]) / 1.349)
     return GrassModel(
-        hue_deg=2.0 * medians[0],
-        hue_spread_deg=2.0 * spreads[0],
-        saturation=medians[1],
-        saturation_spread=spreads[1],
-        value=medians[2],
-        value_spread=spreads[2],
-        whiteness=medians[3],
-        whiteness_spread=spreads[3],
+        hue_deg=2.0 * float(medians[0]),
+        hue_spread_deg=2.0 * float(spreads[0]),
+        saturation=float(medians[1]),
+        saturation_spread=float(spreads[1]),
+        value=float(medians[2]),
+        value_spread=float(spreads[2]),
+        whiteness=2.0 * (float(medians[3]) - _WHITENESS_OFFSET),
+        whiteness_spread=2.0 * float(spreads[3]),
+        contrast_spread=max(1.0, 2.0 * float(quartiles[4, 2]) / _UPPER_QUARTILE_SIGMAS),
         candidate_fraction=fraction,
         from_prior=False,
     )
@@ -340,8 +385,8 @@ def estimate_grass(sample_hsv: UInt8Array, params: VisionParams) -> GrassModel:
 _QUARTILES = np.array([0.25, 0.5, 0.75])
 
 
-def _median_spread(histograms: FloatArray) -> tuple[list[float], list[float]]:
-    """Medians and IQR / 1.349 (a normal's standard deviation) of rows of 8-bit histograms.
+def _quartiles(histograms: FloatArray) -> FloatArray:
+    """Quartiles (rows x 3) of rows of 8-bit histograms.
 
     A quantile q of a histogram is the first level whose cumulative count reaches q x total
     (the lower quantile, as the values are whole levels).
@@ -355,16 +400,29 @@ def _median_spread(histograms: FloatArray) -> tuple[list[float], list[float]]:
     flat = (cumulative + lift[:, None]).ravel()
     targets = (totals[:, None] * _QUARTILES + lift[:, None]).ravel()
     levels = np.searchsorted(flat, targets, side="left") - 256 * np.repeat(np.arange(rows), 3)
-    q = levels.reshape(rows, 3)
-    spread = np.maximum(1.0, (q[:, 2] - q[:, 0]) / 1.349)
-    return [float(v) for v in q[:, 1]], [float(v) for v in spread]
+    return np.asarray(levels.reshape(rows, 3), dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True)
+class _FrameLuts:
+    """The look-up tables of one frame, one per image plane.
+
+    A pixel is marked when ``hue & saturation & (value | (whiteness & contrast))`` of its
+    planes' table entries is non-zero.
+    """
+
+    hue: UInt8Array
+    saturation: UInt8Array
+    value: UInt8Array
+    whiteness: UInt8Array
+    contrast: UInt8Array
 
 
 @functools.lru_cache(maxsize=16)
 def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
     """The table bits that do not depend on the frame: orange, and the fixed saturation limits."""
     levels = np.arange(256)
-    lut_h = np.full(256, _WHITE_TEST, dtype=np.uint8)  # white is any hue
+    lut_h = np.full(256, _WHITE_GLOBAL | _WHITE_LOCAL, dtype=np.uint8)  # white is any hue
     orange_hue = (levels >= _hue_units(params.orange_hue_min_deg)) & (
         levels <= _hue_units(params.orange_hue_max_deg)
     )
@@ -372,7 +430,7 @@ def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Arr
     lut_s = np.zeros(256, dtype=np.uint8)
     lut_s[levels >= params.orange_min_saturation] |= _ORANGE_TEST
     lut_s[levels >= params.hue_min_saturation] |= _HUE_TEST
-    lut_s[levels <= params.white_max_saturation] |= _WHITE_TEST
+    lut_s[levels <= params.white_max_saturation] |= _WHITE_GLOBAL | _WHITE_LOCAL
     lut_v = np.zeros(256, dtype=np.uint8)
     lut_v[levels >= params.orange_min_value] |= _ORANGE_TEST
     for lut in (lut_h, lut_s, lut_v):
@@ -380,16 +438,10 @@ def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Arr
     return lut_h, lut_s, lut_v
 
 
-def _frame_luts(
-    grass: GrassModel, params: VisionParams
-) -> tuple[UInt8Array, UInt8Array, UInt8Array, int]:
-    """Per-channel tables of H, S and V, and the whiteness W = V - S at which white starts.
-
-    Bit i of ``lut_h[h] & lut_s[s] & (lut_v[v] | (white bit if w >= level))`` is test i's
-    verdict; only the white test reads W, and only the hue and orange tests read V.
-    """
+def _frame_luts(grass: GrassModel, params: VisionParams) -> _FrameLuts:
+    """The tables of one frame: the static bits plus the thresholds from its grass model."""
     static_h, static_s, static_v = _static_luts(params)
-    lut_h, lut_s, lut_v = static_h.copy(), static_s, static_v.copy()
+    lut_h, lut_v = static_h.copy(), static_v.copy()
     # hue test: outside the grass hue band, where saturated and not in shadow
     half_band = _hue_units(
         params.grass_hue_sigmas * grass.hue_spread_deg + params.grass_hue_margin_deg
@@ -400,10 +452,19 @@ def _frame_luts(
     lut_h[min(256, high + 1) :] |= _HUE_TEST
     shadow = grass.value - params.shadow_sigmas * grass.value_spread
     lut_v[max(0, math.ceil(max(float(params.hue_min_value), shadow))) :] |= _HUE_TEST
-    # white test: whiter than this frame's grass by its own spread, within fixed bounds
+    # white tests: whiter than this frame's grass by its own spread (global, clamped), or
+    # whiter than the grass around it (local contrast) and at least a little whiter overall
     white = grass.whiteness + params.white_sigmas * grass.whiteness_spread
     white = min(max(white, params.white_floor), params.white_ceiling)
-    return lut_h, lut_s, lut_v, math.ceil(white)
+    local = grass.whiteness + params.white_local_min_sigmas * grass.whiteness_spread
+    contrast = max(params.white_local_floor, params.white_local_sigmas * grass.contrast_spread)
+    # the planes hold W / 2 + 128 and its local contrast / 2 (see segment)
+    lut_w = np.zeros(256, dtype=np.uint8)
+    lut_w[_whiteness_level(local) :] |= _WHITE_LOCAL
+    lut_w[_whiteness_level(white) :] |= _WHITE_GLOBAL
+    lut_c = np.full(256, _WHITE_GLOBAL, dtype=np.uint8)
+    lut_c[max(1, min(255, math.ceil(0.5 * contrast))) :] |= _WHITE_LOCAL
+    return _FrameLuts(lut_h, static_s, lut_v, lut_w, lut_c)
 
 
 # --- ground projection, composite, decimation, despeckling --------------------------------

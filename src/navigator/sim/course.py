@@ -428,7 +428,7 @@ class _Reader:
         # the number the author meant, but never a quoted string.
         if (
             isinstance(node, yaml.ScalarNode)
-            and node.style is None
+            and not node.style  # plain: None from PyYAML, '' from libyaml
             and isinstance(value, str)
             and value.strip().lower() not in {"inf", "+inf", "-inf", "nan", "infinity"}
         ):

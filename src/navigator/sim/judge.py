@@ -16,13 +16,16 @@ the route, never hop across to a stretch that happens to lie near. At 100 Hz the
 still lets progress move 100 m/s, far above the vehicle's top speed, so the judge expects
 continuous motion (a pose that jumps metres between steps is followed only gradually). At
 t = 0 progress is the projection of the course's start onto the first half of the route
-(so a loop, whose end comes back to its start, starts at 0, not at its end). Touching counts as contact everywhere
-(``<=``): a rule is meant to hold as soon as the two things meet.
+(so a loop, whose end comes back to its start, starts at 0, not at its end).
+
+Touching counts as contact everywhere (``<=``): a rule holds as soon as the two things meet.
 
 The judge runs at the physics rate (>= 100 Hz of simulated time), so the per-step work is
-kept small: obstacles are tested in one vectorised call each (boxes only where their
-bounding circles could be near), line segments through a bucket grid, and the route only
-inside the progress window.
+kept small: bucket grids built once per course give the few obstacles, potholes and line
+segments near the vehicle, which are then tested exactly with scalar geometry; the route is
+searched only inside the progress window. ``min_clearance_m`` is tracked for obstacles
+within ``clearance_horizon`` (2 m) of the footprint: it is exact whenever it is below that,
+and inf if nothing ever came so close.
 """
 
 from __future__ import annotations
@@ -32,18 +35,17 @@ from collections import deque
 from dataclasses import dataclass
 from enum import StrEnum
 
-import numpy as np
-
 from navigator.config import VehicleParams
-from navigator.sim.course import Course
+from navigator.sim.course import Course, Rectangle
 from navigator.sim.shapes import (
+    DiscGrid,
     Footprint,
     LeaderTrack,
     RouteTrack,
     SegmentGrid,
     course_solids,
-    footprint_box_distance,
-    footprint_circle_distance,
+    footprint_box_gap,
+    footprint_circle_gap,
 )
 from navigator.types import Pose2D
 
@@ -71,9 +73,10 @@ class JudgeParams:
     stuck_window: float = 20.0  # [s]
     stuck_min_progress: float = 0.5  # [m] progress needed within stuck_window
     progress_window: float = 1.0  # [m] arc length searched either side of the last progress
+    clearance_horizon: float = 2.0  # [m] obstacles farther than this are not measured
 
     def __post_init__(self) -> None:
-        for name in ("stuck_window", "stuck_min_progress", "progress_window"):
+        for name in ("stuck_window", "stuck_min_progress", "progress_window", "clearance_horizon"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 msg = f"JudgeParams.{name} must be finite and > 0, got {value!r}"
@@ -100,15 +103,27 @@ class Judge:
         self.params = params if params is not None else JudgeParams()
         self.footprint = Footprint.of(self.vehicle)
         solids = course_solids(course)
-        self._circles = solids.circles
-        self._circle_source = solids.circle_source
-        self._boxes = solids.boxes
-        self._box_source = solids.box_source
-        self._box_bound = solids.box_bound
+        # One list of solids: circles (x, y, r) and boxes (x, y, half_length, half_width,
+        # yaw), each with its entry in course.obstacles and a bounding disc for the grid.
+        self._circles: list[tuple[float, float, float]] = [
+            (float(x), float(y), float(r)) for x, y, r, _ in solids.circles
+        ]
+        self._boxes: list[Rectangle] = [
+            (float(x), float(y), float(hl), float(hw), float(yaw))
+            for x, y, hl, hw, yaw, _ in solids.boxes
+        ]
+        self._sources = [*solids.circle_source.tolist(), *solids.box_source.tolist()]
+        discs = [(x, y, r) for x, y, r in self._circles] + [
+            (x, y, math.hypot(hl, hw)) for x, y, hl, hw, _ in self._boxes
+        ]
+        self._solid_grid = DiscGrid(
+            discs, reach=self.footprint.bound + self.params.clearance_horizon
+        )
         self._leader = LeaderTrack(course.leader) if course.leader is not None else None
-        self._potholes = np.array(
-            [(p.x, p.y, p.radius) for p in course.potholes], dtype=np.float64
-        ).reshape(-1, 3)
+        self._potholes = [(p.x, p.y, p.radius) for p in course.potholes]
+        # Wheel points lie within this of base_link: the caster is the farthest.
+        wheel_reach = max(self.vehicle.caster_offset, self.vehicle.track / 2)
+        self._pothole_grid = DiscGrid(self._potholes, reach=wheel_reach)
         self._lines = SegmentGrid(course.lines, reach=course.line_width / 2 + 1e-6)
         self._route = RouteTrack(course.route)
         self._goal = course.goal
@@ -206,69 +221,48 @@ class Judge:
         return outcome
 
     def _collision(self, t: float, pose: Pose2D) -> Outcome | None:
-        hit: str | None = None
-        if self._circles.shape[0]:
-            gaps = footprint_circle_distance(self.footprint, pose, self._circles)
-            k = int(np.argmin(gaps))
-            self._min_clearance = min(self._min_clearance, max(float(gaps[k]), 0.0))
-            if gaps[k] <= 0.0:
-                hit = f"obstacles[{self._circle_source[k]}] (barrel)"
-        if hit is None and self._boxes.shape[0]:
-            hit = self._box_collision(pose)
-        if hit is None and self._leader is not None:
-            lx, ly = self._leader.position(t)
-            leader = np.array([[lx, ly, self._leader.leader.radius]])
-            if footprint_circle_distance(self.footprint, pose, leader)[0] <= 0.0:
-                hit = f"the leader at ({lx:.2f}, {ly:.2f})"
-        if hit is None:
-            return None
-        return self._end(Outcome.COLLISION, f"footprint hit {hit}")
-
-    def _box_collision(self, pose: Pose2D) -> str | None:
+        fp = self.footprint
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        cx = pose.x + c * self.footprint.centre_x
-        cy = pose.y + s * self.footprint.centre_x
-        # A lower bound on each gap from the bounding circles: only boxes that could be in
-        # contact, or closer than the clearance seen so far, need the exact test.
-        lower = (
-            np.hypot(self._boxes[:, 0] - cx, self._boxes[:, 1] - cy)
-            - self._box_bound
-            - self.footprint.bound
-        )
-        near = np.flatnonzero(lower < self._min_clearance)
-        if near.size == 0:
-            return None
-        gaps = footprint_box_distance(self.footprint, pose, self._boxes[near])
-        k = int(np.argmin(gaps))
-        self._min_clearance = min(self._min_clearance, float(gaps[k]))
-        if gaps[k] <= 0.0:
-            source = int(self._box_source[near[k]])
-            return f"obstacles[{source}] ({self.course.obstacles[source].kind})"
+        near = self._solid_grid.near(pose.x + c * fp.centre_x, pose.y + s * fp.centre_x)
+        circles = len(self._circles)
+        for i in near:
+            if i < circles:
+                x, y, r = self._circles[i]
+                gap = footprint_circle_gap(fp, pose, x, y, r)
+            else:
+                gap = footprint_box_gap(fp, pose, self._boxes[i - circles])
+            self._min_clearance = min(self._min_clearance, max(gap, 0.0))
+            if gap <= 0.0:
+                source = self._sources[i]
+                kind = self.course.obstacles[source].kind
+                return self._end(Outcome.COLLISION, f"footprint hit obstacles[{source}] ({kind})")
+        if self._leader is not None:
+            lx, ly = self._leader.position(t)
+            if footprint_circle_gap(fp, pose, lx, ly, self._leader.leader.radius) <= 0.0:
+                return self._end(
+                    Outcome.COLLISION, f"footprint hit the leader at ({lx:.2f}, {ly:.2f})"
+                )
         return None
 
     def _pothole(self, pose: Pose2D) -> Outcome | None:
-        if self._potholes.shape[0] == 0:
+        near = self._pothole_grid.near(pose.x, pose.y)
+        if not near:
             return None
-        wheels = np.array(self.wheel_points(pose))
-        dx = wheels[:, None, 0] - self._potholes[None, :, 0]
-        dy = wheels[:, None, 1] - self._potholes[None, :, 1]
-        inside = dx * dx + dy * dy <= self._potholes[None, :, 2] ** 2
-        if not inside.any():
-            return None
-        wheel, pothole = np.argwhere(inside)[0]
         names = ("left wheel", "right wheel", "caster")
-        return self._end(Outcome.POTHOLE, f"{names[wheel]} in potholes[{pothole}]")
+        for name, (wx, wy) in zip(names, self.wheel_points(pose), strict=True):
+            for i in near:
+                px, py, r = self._potholes[i]
+                if math.hypot(wx - px, wy - py) <= r:
+                    return self._end(Outcome.POTHOLE, f"{name} in potholes[{i}]")
+        return None
 
     def _out_of_lane(self, pose: Pose2D) -> Outcome | None:
-        if self._lines.starts.shape[0] == 0:
-            return None
-        wheels = np.array(self.wheel_points(pose)[:2])
-        distance = self._lines.nearest_distance(wheels)
-        touching = np.flatnonzero(distance <= self.course.line_width / 2)
-        if touching.size == 0:
-            return None
-        side = ("left", "right")[int(touching[0])]
-        return self._end(Outcome.OUT_OF_LANE, f"{side} wheel on a line")
+        half = self.course.line_width / 2
+        left, right, _ = self.wheel_points(pose)
+        for side, (wx, wy) in (("left", left), ("right", right)):
+            if self._lines.distance(wx, wy) <= half:
+                return self._end(Outcome.OUT_OF_LANE, f"{side} wheel on a line")
+        return None
 
     def _finished(self, pose: Pose2D) -> Outcome | None:
         distance = math.hypot(pose.x - self._goal[0], pose.y - self._goal[1])

@@ -22,8 +22,10 @@ Model:
   not a slow link.) All beams of a scan are taken at one instant; the motion blur of the
   13 ms sweep is not modelled.
 
-Ray casting is vectorised: all beams against all nearby circles in one (beams, circles)
-array pass, and the same against nearby rectangles with the slab method.
+Ray casting is vectorised over (beam, object) pairs: each object within reach is paired
+only with the beams inside its angular extent, all pairs of all circles are solved in one
+numpy pass (and all pairs of all rectangles in another, by the slab method), and the
+nearest hit per beam is kept with ``numpy.minimum.at``.
 """
 
 from __future__ import annotations
@@ -36,11 +38,11 @@ import numpy as np
 from navigator.config import LaserMount
 from navigator.sim.course import Course
 from navigator.sim.shapes import LeaderTrack, course_solids
-from navigator.types import FloatArray, LaserScan, Pose2D
+from navigator.types import FloatArray, IntArray, LaserScan, Pose2D
 
-# A beam direction component smaller than this is replaced by it: the slab method then
-# treats the beam as parallel to that pair of box faces, without dividing by zero.
-_PARALLEL = 1e-12
+# A beam direction component of exactly 0 is replaced by this: the slab method then treats
+# the beam as parallel to that pair of box faces, without dividing by zero.
+_PARALLEL = 1e-300
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,18 +106,20 @@ class SimulatedLms200:
         self.mount = mount if mount is not None else LaserMount()
         self.params = params if params is not None else Lms200Params()
         solids = course_solids(course)
+        reach = self.params.range_max
         # Only what reaches the scan plane can reflect the beam.
-        self._circles = np.ascontiguousarray(solids.circles[solids.circles[:, 3] > self.mount.z])
+        circles = solids.circles[solids.circles[:, 3] > self.mount.z]
+        self._cx, self._cy, self._cr = (np.ascontiguousarray(circles[:, i]) for i in range(3))
+        # An object is a candidate when its centre is within range_max + its bound.
+        self._circle_reach2 = (reach + self._cr) ** 2
         boxes = solids.boxes[solids.boxes[:, 5] > self.mount.z]
-        self._boxes = np.ascontiguousarray(boxes)
+        self._bx, self._by = np.ascontiguousarray(boxes[:, 0]), np.ascontiguousarray(boxes[:, 1])
+        self._box_rows = [tuple(float(v) for v in row[2:5]) for row in boxes]  # hl, hw, yaw
         self._box_bound = np.hypot(boxes[:, 2], boxes[:, 3])
-        self._box_cos = np.cos(boxes[:, 4])
-        self._box_sin = np.sin(boxes[:, 4])
+        self._box_reach2 = (reach + self._box_bound) ** 2
         self._leader = LeaderTrack(course.leader) if course.leader is not None else None
         p = self.params
         self._beam_angles = p.angle_min + p.angle_increment * np.arange(p.beam_count)
-        self._beam_cos = np.cos(self._beam_angles)
-        self._beam_sin = np.sin(self._beam_angles)
 
     @property
     def period(self) -> float:
@@ -136,22 +140,102 @@ class SimulatedLms200:
             t: simulated time [s], for the leader's position.
         """
         laser = self.laser_pose(pose)
-        c, s = math.cos(laser.yaw), math.sin(laser.yaw)
-        # World directions of the beams: rotate the laser-frame unit vectors by the yaw.
-        dx = c * self._beam_cos - s * self._beam_sin
-        dy = s * self._beam_cos + c * self._beam_sin
-        reach = self.params.range_max
         ranges = np.full(self.params.beam_count, math.inf)
-        circles = self._circles[:, :3]
+        circles = self._near_circles(laser, t)
+        boxes = self._near_boxes(laser)
+        if circles is None or boxes is None:
+            ranges[:] = self.params.range_min  # the laser is inside something
+            return ranges
+        if circles:
+            self._cast_circles(circles, ranges)
+        if boxes:
+            self._cast_boxes(boxes, ranges)
+        ranges[ranges > self.params.range_max] = math.inf
+        return ranges
+
+    def _near_circles(self, laser: Pose2D, t: float) -> _Candidates | None:
+        """Circles within reach, each with its beams; None if the laser is inside one."""
+        rows: list[tuple[float, float, float]] = []
+        if self._cx.size:
+            ox, oy = self._cx - laser.x, self._cy - laser.y
+            near = np.flatnonzero(ox * ox + oy * oy < self._circle_reach2).tolist()
+            rows = [(float(ox[i]), float(oy[i]), float(self._cr[i])) for i in near]
         if self._leader is not None:
             lx, ly = self._leader.position(t)
-            circles = np.vstack((circles, [[lx, ly, self._leader.leader.radius]]))
-        if circles.shape[0]:
-            self._cast_circles(laser, (dx, dy), circles, ranges)
-        if self._boxes.shape[0]:
-            self._cast_boxes(laser, (dx, dy), ranges)
-        ranges[ranges > reach] = math.inf
-        return ranges
+            rows.append((lx - laser.x, ly - laser.y, self._leader.leader.radius))
+        candidates = _Candidates()
+        for x, y, r in rows:
+            distance = math.hypot(x, y)
+            if distance <= r:
+                return None
+            bearing = self._beam_window(candidates, laser, x, y, distance, r)
+            if bearing is not None:
+                # Per circle: its bearing from the laser's x axis, distance, |o|^2 - r^2.
+                candidates.data.append((bearing, distance, distance * distance - r * r))
+        return candidates
+
+    def _near_boxes(self, laser: Pose2D) -> _Candidates | None:
+        """Boxes within reach, each with its beams; None if the laser is inside one."""
+        candidates = _Candidates()
+        if not self._bx.size:
+            return candidates
+        ox, oy = self._bx - laser.x, self._by - laser.y
+        near = np.flatnonzero(ox * ox + oy * oy < self._box_reach2).tolist()
+        for i in near:
+            x, y = float(ox[i]), float(oy[i])
+            hl, hw, yaw = self._box_rows[i]
+            c, s = math.cos(yaw), math.sin(yaw)
+            # The laser's position in the box's frame.
+            px, py = -(c * x + s * y), -(-s * x + c * y)
+            if abs(px) <= hl and abs(py) <= hw:
+                return None
+            bound = float(self._box_bound[i])
+            if self._beam_window(candidates, laser, x, y, math.hypot(x, y), bound) is not None:
+                # Per box: beam-angle offset into its frame, slab limits from the laser.
+                candidates.data.append((laser.yaw - yaw, -hl - px, hl - px, -hw - py, hw - py))
+        return candidates
+
+    def _beam_window(
+        self,
+        candidates: _Candidates,
+        laser: Pose2D,
+        x: float,
+        y: float,
+        distance: float,
+        bound: float,
+    ) -> float | None:
+        """Add the beams that may hit a thing bounded by a disc at (x, y) from the laser.
+
+        Returns the thing's bearing in the laser frame, or None if no beam can reach it.
+
+        A thing bounded by a disc of radius ``bound`` at ``distance`` can only be hit by
+        beams within ``asin(bound / distance)`` of its bearing (all of them if the laser is
+        inside the disc). Casting only those (beam, thing) pairs, rather than every beam
+        against every thing, is what keeps a scan cheap: a barrel 3 m away spans 23 of the
+        361 beams.
+        """
+        p = self.params
+        bearing = math.atan2(y, x) - laser.yaw
+        bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+        half = math.asin(bound / distance) if distance > bound else math.pi
+        centre = (bearing - p.angle_min) / p.angle_increment
+        spread = half / p.angle_increment
+        # One beam of slack each side: the exact test decides the edge beams.
+        lo = max(math.floor(centre - spread), 0)
+        hi = min(math.ceil(centre + spread), p.beam_count - 1)
+        if hi < lo:
+            return None
+        candidates.first.append(lo)
+        candidates.counts.append(hi - lo + 1)
+        return bearing
+
+    def _pairs(self, candidates: _Candidates) -> tuple[IntArray, IntArray]:
+        """(beam, thing) index arrays of all the candidates' pairs."""
+        counts = np.array(candidates.counts)
+        things = np.repeat(np.arange(counts.size), counts)
+        offsets = np.cumsum(counts) - counts - np.array(candidates.first)
+        beams = np.arange(things.size) - offsets[things]
+        return beams, things
 
     def scan(self, pose: Pose2D, stamp: float, rng: np.random.Generator | None = None) -> LaserScan:
         """One scan from the vehicle at ``pose`` at time ``stamp`` [s].
@@ -166,9 +250,8 @@ class SimulatedLms200:
         p = self.params
         ranges = self.true_ranges(pose, stamp)
         if rng is not None and p.range_noise > 0.0:
-            noise = rng.normal(0.0, p.range_noise, p.beam_count)
-            hit = np.isfinite(ranges)
-            ranges[hit] = np.maximum(ranges[hit] + noise[hit], p.range_min)
+            # inf + noise stays inf: no-returns need no mask.
+            ranges = np.maximum(ranges + rng.normal(0.0, p.range_noise, p.beam_count), p.range_min)
             ranges[ranges > p.range_max] = math.inf
         return LaserScan(
             angle_min=p.angle_min,
@@ -179,67 +262,45 @@ class SimulatedLms200:
             stamp=stamp,
         )
 
-    def _cast_circles(
-        self,
-        laser: Pose2D,
-        directions: tuple[FloatArray, FloatArray],
-        circles: FloatArray,
-        ranges: FloatArray,
-    ) -> None:
-        """Lower ``ranges`` in place to the nearest hit of each beam on ``circles`` (x, y, r)."""
-        dx, dy = directions
-        c, s = math.cos(laser.yaw), math.sin(laser.yaw)
-        reach = self.params.range_max
-        ox = circles[:, 0] - laser.x
-        oy = circles[:, 1] - laser.y
-        r = circles[:, 2]
-        # Circles out of reach, or wholly behind the scan's half plane, cannot be hit.
-        ahead = c * ox + s * oy
-        near = (np.hypot(ox, oy) < reach + r) & (ahead > -r)
-        if not near.any():
-            return
-        ox, oy, r = ox[near], oy[near], r[near]
-        # |t d - o|^2 = r^2  ->  t = b -+ sqrt(b^2 - (|o|^2 - r^2)), b = d . o
-        b = dx[:, None] * ox[None, :] + dy[:, None] * oy[None, :]
-        inside = ox * ox + oy * oy - r * r
-        disc = b * b - inside[None, :]
-        with np.errstate(invalid="ignore"):
-            t = b - np.sqrt(disc)
-        # A laser inside a circle sees it at range 0; a miss or a circle behind sees nothing.
-        t = np.where(inside[None, :] <= 0.0, 0.0, t)
-        t = np.where((disc >= 0.0) & (t >= 0.0), t, math.inf)
-        np.minimum(ranges, t.min(axis=1), out=ranges)
+    def _cast_circles(self, candidates: _Candidates, ranges: FloatArray) -> None:
+        """Lower ``ranges`` in place to each beam's nearest hit on the candidate circles."""
+        beams, k = self._pairs(candidates)
+        data = np.array(candidates.data)[k]  # bearing, distance, |o|^2 - r^2 per pair
+        # In the laser frame, with delta the angle from the circle's bearing to the beam:
+        # |t u - o|^2 = r^2  ->  t = b - sqrt(b^2 - (|o|^2 - r^2)), b = |o| cos(delta).
+        b = data[:, 1] * np.cos(self._beam_angles[beams] - data[:, 0])
+        disc = b * b - data[:, 2]
+        t = b - np.sqrt(np.maximum(disc, 0.0))
+        np.minimum.at(ranges, beams, np.where((disc >= 0.0) & (t >= 0.0), t, math.inf))
 
-    def _cast_boxes(
-        self, laser: Pose2D, directions: tuple[FloatArray, FloatArray], ranges: FloatArray
-    ) -> None:
-        """Lower ``ranges`` in place to the nearest hit of each beam on the visible boxes."""
-        dx, dy = directions
-        c, s = math.cos(laser.yaw), math.sin(laser.yaw)
-        reach = self.params.range_max
-        boxes = self._boxes
-        ox = boxes[:, 0] - laser.x
-        oy = boxes[:, 1] - laser.y
-        bound = self._box_bound
-        near = (np.hypot(ox, oy) < reach + bound) & (c * ox + s * oy > -bound)
-        if not near.any():
-            return
-        bc, bs = self._box_cos[near], self._box_sin[near]
-        hl, hw = boxes[near, 2], boxes[near, 3]
-        # The laser origin and the beam directions in each box's own frame.
-        px = -(ox[near] * bc + oy[near] * bs)
-        py = -(-ox[near] * bs + oy[near] * bc)
-        ux = dx[:, None] * bc[None, :] + dy[:, None] * bs[None, :]
-        uy = -dx[:, None] * bs[None, :] + dy[:, None] * bc[None, :]
-        ux = np.where(np.abs(ux) < _PARALLEL, _PARALLEL, ux)
-        uy = np.where(np.abs(uy) < _PARALLEL, _PARALLEL, uy)
+    def _cast_boxes(self, candidates: _Candidates, ranges: FloatArray) -> None:
+        """Lower ``ranges`` in place to each beam's nearest hit on the candidate boxes."""
+        beams, k = self._pairs(candidates)
+        data = np.array(candidates.data)[k]
+        # Beam directions in each box's frame; an axis-parallel beam gets a tiny component
+        # so that the slab method needs no special case.
+        angle = self._beam_angles[beams] + data[:, 0]
+        ux, uy = np.cos(angle), np.sin(angle)
+        ux[ux == 0.0] = _PARALLEL
+        uy[uy == 0.0] = _PARALLEL
         # Slab method: the beam is inside the box between the latest entry and earliest exit.
-        tx1 = (-hl[None, :] - px[None, :]) / ux
-        tx2 = (hl[None, :] - px[None, :]) / ux
-        ty1 = (-hw[None, :] - py[None, :]) / uy
-        ty2 = (hw[None, :] - py[None, :]) / uy
+        tx1, tx2 = data[:, 1] / ux, data[:, 2] / ux
+        ty1, ty2 = data[:, 3] / uy, data[:, 4] / uy
         t_in = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
         t_out = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
         hit = (t_in <= t_out) & (t_out >= 0.0)
-        t = np.where(hit, np.maximum(t_in, 0.0), math.inf)
-        np.minimum(ranges, t.min(axis=1), out=ranges)
+        np.minimum.at(ranges, beams, np.where(hit, np.maximum(t_in, 0.0), math.inf))
+
+
+class _Candidates:
+    """The things one scan may hit: per thing its first beam, beam count and cast data."""
+
+    __slots__ = ("counts", "data", "first")
+
+    def __init__(self) -> None:
+        self.first: list[int] = []
+        self.counts: list[int] = []
+        self.data: list[tuple[float, ...]] = []
+
+    def __len__(self) -> int:
+        return len(self.counts)

@@ -2,13 +2,18 @@
 
 Every 3-D thing of a course reduces to two primitives: circles (barrels, the leader) and
 oriented rectangles (boxes, and each segment of a wall). The vehicle's footprint is an
-axis-aligned rectangle in ``base_link``. The kernels here are vectorised over obstacles so
-that one numpy call handles all of them; lookups of the many short line segments go through
-a bucket grid so that a query touches only the few segments near it.
+axis-aligned rectangle in ``base_link``.
+
+The judge asks small questions at a high rate (is this wheel on a line? is anything near
+the footprint?), so the per-query kernels here are scalar Python on a handful of candidates,
+which beats numpy's per-call overhead at that size; the candidates come from bucket grids
+built once per course, so that a query touches only the few things near it.
 """
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import VehicleParams
-from navigator.sim.course import Barrel, Box, Course, Leader, Point
+from navigator.sim.course import Barrel, Box, Course, Leader, Point, Rectangle
 from navigator.types import FloatArray, IntArray, Pose2D
 
 
@@ -99,21 +104,22 @@ class LeaderTrack:
 
     def __init__(self, leader: Leader) -> None:
         self.leader = leader
-        points = np.array(leader.path, dtype=np.float64)
-        self._points = points
-        steps = np.hypot(*np.diff(points, axis=0).T)
-        self._cumulative = np.concatenate(([0.0], np.cumsum(steps)))
-        self.length = float(self._cumulative[-1])
+        self._points = leader.path
+        steps = [
+            math.hypot(bx - ax, by - ay) for (ax, ay), (bx, by) in itertools.pairwise(leader.path)
+        ]
+        self._cumulative = [0.0, *itertools.accumulate(steps)]
+        self.length = self._cumulative[-1]
 
     def position(self, t: float) -> Point:
         """The leader's centre [m] at time ``t`` [s] (clamped to the path's ends)."""
         s = min(max(self.leader.speed * t, 0.0), self.length)
-        i = int(np.searchsorted(self._cumulative, s, side="right")) - 1
+        i = bisect.bisect_right(self._cumulative, s) - 1
         i = min(max(i, 0), len(self._points) - 2)
         step = self._cumulative[i + 1] - self._cumulative[i]
         f = 0.0 if step <= 0.0 else (s - self._cumulative[i]) / step
-        a, b = self._points[i], self._points[i + 1]
-        return (float(a[0] + f * (b[0] - a[0])), float(a[1] + f * (b[1] - a[1])))
+        (ax, ay), (bx, by) = self._points[i], self._points[i + 1]
+        return (ax + f * (bx - ax), ay + f * (by - ay))
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,82 +181,73 @@ def to_world(pose: Pose2D, points: FloatArray) -> FloatArray:
     return np.stack((pose.x + c * x - s * y, pose.y + s * x + c * y), axis=-1)
 
 
-def rect_point_distance(footprint: Footprint, points: FloatArray) -> FloatArray:
-    """Distance (...,) from the footprint to points (..., 2) in ``base_link``; 0 inside."""
-    over_x = np.maximum(
-        np.maximum(footprint.rear - points[..., 0], points[..., 0] - footprint.front), 0.0
-    )
-    over_y = np.maximum(np.abs(points[..., 1]) - footprint.half_width, 0.0)
-    return np.asarray(np.hypot(over_x, over_y))
+def footprint_point_gap(footprint: Footprint, pose: Pose2D, x: float, y: float) -> float:
+    """Distance [m] from the footprint at ``pose`` to the world point (x, y); 0 inside."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = x - pose.x, y - pose.y
+    bx, by = c * dx + s * dy, -s * dx + c * dy
+    over_x = max(footprint.rear - bx, bx - footprint.front, 0.0)
+    over_y = max(abs(by) - footprint.half_width, 0.0)
+    return math.hypot(over_x, over_y)
 
 
-def footprint_circle_distance(
-    footprint: Footprint, pose: Pose2D, circles: FloatArray
-) -> FloatArray:
-    """Signed gap (n,) between the footprint at ``pose`` and circles (n, >=3: x, y, r).
+def footprint_circle_gap(
+    footprint: Footprint, pose: Pose2D, x: float, y: float, radius: float
+) -> float:
+    """Signed gap [m] between the footprint and a circle: <= 0 where they touch or overlap."""
+    return footprint_point_gap(footprint, pose, x, y) - radius
 
-    Positive: the clearance [m]; zero or negative: they touch or overlap.
+
+def footprint_box_gap(footprint: Footprint, pose: Pose2D, box: Rectangle) -> float:
+    """Gap [m] between the footprint at ``pose`` and an oriented rectangle; 0 on contact.
+
+    ``box`` is ``(x, y, half_length, half_width, yaw)`` in the world. Contact is decided by
+    the separating-axis test on the four edge normals (touching counts); otherwise, since
+    the closest points of two disjoint convex polygons include a vertex of one of them, the
+    gap is the least of the 8 vertex-to-rectangle distances.
     """
-    centres = to_base(pose, circles[:, :2])
-    return rect_point_distance(footprint, centres) - circles[:, 2]
-
-
-def footprint_box_distance(footprint: Footprint, pose: Pose2D, boxes: FloatArray) -> FloatArray:
-    """Gap (m,) between the footprint at ``pose`` and oriented rectangles (m, >=5).
-
-    Rows are ``x, y, half_length, half_width, yaw`` in the world. The gap is 0 where the
-    two overlap or touch (separating-axis test on the four edge normals); otherwise the
-    distance, which for two disjoint convex polygons is reached at a vertex of one of them,
-    so it is the least of the 8 vertex-to-rectangle distances.
-    """
-    if boxes.shape[0] == 0:
-        return np.empty(0)
-    centre = to_base(pose, boxes[:, :2])
-    yaw = boxes[:, 4] - pose.yaw
-    cu, su = np.cos(yaw), np.sin(yaw)
-    hl, hw = boxes[:, 2], boxes[:, 3]
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = box[0] - pose.x, box[1] - pose.y
+    bx, by = c * dx + s * dy, -s * dx + c * dy  # box centre in base_link
+    yaw = box[4] - pose.yaw
+    cu, su = math.cos(yaw), math.sin(yaw)
+    acu, asu = abs(cu), abs(su)
+    hl, hw = box[2], box[3]
     fx, fy = footprint.half_length, footprint.half_width
-    tx = centre[:, 0] - footprint.centre_x
-    ty = centre[:, 1]
-    acu, asu = np.abs(cu), np.abs(su)
+    tx, ty = bx - footprint.centre_x, by
     # Separating axes: the footprint's x and y, the box's u = (cu, su) and v = (-su, cu).
-    sep_x = np.abs(tx) > fx + hl * acu + hw * asu
-    sep_y = np.abs(ty) > fy + hl * asu + hw * acu
-    sep_u = np.abs(tx * cu + ty * su) > hl + fx * acu + fy * asu
-    sep_v = np.abs(-tx * su + ty * cu) > hw + fx * asu + fy * acu
-    separated = sep_x | sep_y | sep_u | sep_v
-    signs = np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]])
-    # Box corners in base_link: centre + a hl u + b hw v.
-    lx = signs[None, :, 0] * hl[:, None]
-    ly = signs[None, :, 1] * hw[:, None]
-    corners = np.stack(
-        (
-            centre[:, None, 0] + lx * cu[:, None] - ly * su[:, None],
-            centre[:, None, 1] + lx * su[:, None] + ly * cu[:, None],
-        ),
-        axis=-1,
-    )
-    to_footprint = rect_point_distance(footprint, corners).min(axis=1)
-    # Footprint corners in each box's frame, then the clamp distance to the box.
-    fc = footprint.corners()
-    dx = fc[None, :, 0] - centre[:, None, 0]
-    dy = fc[None, :, 1] - centre[:, None, 1]
-    bx = dx * cu[:, None] + dy * su[:, None]
-    by = -dx * su[:, None] + dy * cu[:, None]
-    over_x = np.maximum(np.abs(bx) - hl[:, None], 0.0)
-    over_y = np.maximum(np.abs(by) - hw[:, None], 0.0)
-    to_box = np.hypot(over_x, over_y).min(axis=1)
-    return np.where(separated, np.minimum(to_footprint, to_box), 0.0)
+    if not (
+        abs(tx) > fx + hl * acu + hw * asu
+        or abs(ty) > fy + hl * asu + hw * acu
+        or abs(tx * cu + ty * su) > hl + fx * acu + fy * asu
+        or abs(-tx * su + ty * cu) > hw + fx * asu + fy * acu
+    ):
+        return 0.0
+    best = math.inf
+    for a, b in ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)):
+        # A corner of the box, in base_link, against the footprint ...
+        px = bx + a * hl * cu - b * hw * su
+        py = by + a * hl * su + b * hw * cu
+        over_x = max(footprint.rear - px, px - footprint.front, 0.0)
+        over_y = max(abs(py) - fy, 0.0)
+        best = min(best, math.hypot(over_x, over_y))
+        # ... and a corner of the footprint, in the box's frame, against the box.
+        qx = (footprint.front if a > 0 else footprint.rear) - bx
+        qy = b * fy - by
+        over_u = max(abs(qx * cu + qy * su) - hl, 0.0)
+        over_v = max(abs(-qx * su + qy * cu) - hw, 0.0)
+        best = min(best, math.hypot(over_u, over_v))
+    return best
 
 
-def point_segment_distance(
-    points: FloatArray, starts: FloatArray, deltas: FloatArray, length2: FloatArray
-) -> FloatArray:
-    """Distances (p, k) from points (p, 2) to segments ``starts + t deltas``, t in [0, 1]."""
-    px = points[:, None, 0] - starts[None, :, 0]
-    py = points[:, None, 1] - starts[None, :, 1]
-    t = np.clip((px * deltas[None, :, 0] + py * deltas[None, :, 1]) / length2[None, :], 0.0, 1.0)
-    return np.asarray(np.hypot(px - t * deltas[None, :, 0], py - t * deltas[None, :, 1]))
+def _cells(
+    lo_x: float, lo_y: float, hi_x: float, hi_y: float, cell: float
+) -> list[tuple[int, int]]:
+    return [
+        (ix, iy)
+        for ix in range(math.floor(lo_x / cell), math.floor(hi_x / cell) + 1)
+        for iy in range(math.floor(lo_y / cell), math.floor(hi_y / cell) + 1)
+    ]
 
 
 class SegmentGrid:
@@ -262,43 +259,61 @@ class SegmentGrid:
     """
 
     def __init__(
-        self, polylines: Sequence[Sequence[Point]], reach: float, cell: float = 1.0
+        self, polylines: Sequence[Sequence[Point]], reach: float, cell: float = 0.25
     ) -> None:
-        starts: list[Point] = []
-        ends: list[Point] = []
-        for line in polylines:
-            starts.extend(line[:-1])
-            ends.extend(line[1:])
         self.reach = reach
         self.cell = cell
-        self.starts = np.array(starts, dtype=np.float64).reshape(-1, 2)
-        self.deltas = np.array(ends, dtype=np.float64).reshape(-1, 2) - self.starts
-        # A zero-length segment is a point: any positive divisor gives t = 0 for it.
-        self.length2 = np.maximum(np.einsum("ij,ij->i", self.deltas, self.deltas), 1e-300)
-        lo = np.minimum(self.starts, self.starts + self.deltas) - reach
-        hi = np.maximum(self.starts, self.starts + self.deltas) + reach
-        buckets: dict[tuple[int, int], list[int]] = {}
-        first = np.floor(lo / cell).astype(np.int64)
-        last = np.floor(hi / cell).astype(np.int64)
-        for k in range(self.starts.shape[0]):
-            for ix in range(int(first[k, 0]), int(last[k, 0]) + 1):
-                for iy in range(int(first[k, 1]), int(last[k, 1]) + 1):
-                    buckets.setdefault((ix, iy), []).append(k)
-        self._buckets = {key: np.array(value, dtype=np.intp) for key, value in buckets.items()}
+        self.count = 0
+        buckets: dict[tuple[int, int], list[tuple[float, float, float, float, float]]] = {}
+        for line in polylines:
+            for (ax, ay), (bx, by) in itertools.pairwise(line):
+                dx, dy = bx - ax, by - ay
+                length2 = dx * dx + dy * dy
+                # A zero-length segment is a point: t = 0 for it.
+                segment = (ax, ay, dx, dy, 1.0 / length2 if length2 > 0.0 else 0.0)
+                self.count += 1
+                lo_x, hi_x = min(ax, bx) - reach, max(ax, bx) + reach
+                lo_y, hi_y = min(ay, by) - reach, max(ay, by) + reach
+                for key in _cells(lo_x, lo_y, hi_x, hi_y, cell):
+                    buckets.setdefault(key, []).append(segment)
+        self._buckets = {key: tuple(value) for key, value in buckets.items()}
 
-    def nearest_distance(self, points: FloatArray) -> FloatArray:
-        """For each point (p, 2): the distance to the nearest segment listed in its cell."""
-        result = np.full(points.shape[0], math.inf)
-        for i in range(points.shape[0]):
-            key = (math.floor(points[i, 0] / self.cell), math.floor(points[i, 1] / self.cell))
-            near = self._buckets.get(key)
-            if near is None:
-                continue
-            d = point_segment_distance(
-                points[i : i + 1], self.starts[near], self.deltas[near], self.length2[near]
-            )
-            result[i] = d.min()
-        return result
+    def distance(self, x: float, y: float) -> float:
+        """Distance to the nearest segment listed in the cell of (x, y) (inf if none)."""
+        segments = self._buckets.get((math.floor(x / self.cell), math.floor(y / self.cell)))
+        if segments is None:
+            return math.inf
+        best = math.inf
+        for ax, ay, dx, dy, inverse in segments:
+            px, py = x - ax, y - ay
+            t = min(max((px * dx + py * dy) * inverse, 0.0), 1.0)
+            best = min(best, math.hypot(px - t * dx, py - t * dy))
+        return best
+
+
+class DiscGrid:
+    """Things bounded by discs, bucketed so that a query lists those possibly near a point.
+
+    A query at (x, y) returns (ascending) the index of every disc ``i`` with
+    ``hypot(x - cx[i], y - cy[i]) <= bound[i] + reach``, and maybe a few more: the caller
+    tests the candidates exactly.
+    """
+
+    def __init__(
+        self, discs: Sequence[tuple[float, float, float]], reach: float, cell: float = 1.0
+    ) -> None:
+        self.reach = reach
+        self.cell = cell
+        buckets: dict[tuple[int, int], list[int]] = {}
+        for i, (x, y, bound) in enumerate(discs):
+            grow = bound + reach
+            for key in _cells(x - grow, y - grow, x + grow, y + grow, cell):
+                buckets.setdefault(key, []).append(i)
+        self._buckets = {key: tuple(value) for key, value in buckets.items()}
+
+    def near(self, x: float, y: float) -> tuple[int, ...]:
+        """Candidate indices for the point (x, y)."""
+        return self._buckets.get((math.floor(x / self.cell), math.floor(y / self.cell)), ())
 
 
 class RouteTrack:
@@ -311,38 +326,43 @@ class RouteTrack:
         self.deltas = np.diff(array, axis=0)
         lengths = np.hypot(self.deltas[:, 0], self.deltas[:, 1])
         self.lengths = lengths
-        self.length2 = np.maximum(lengths * lengths, 1e-300)
         self.s_start = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
         self.s_end = self.s_start + lengths
         self.length = float(self.s_end[-1])
+        # Plain lists for the scalar projection below (it looks at a few segments at a time).
+        self._segments = [
+            (float(a[0]), float(a[1]), float(d[0]), float(d[1]), float(s0), float(n))
+            for a, d, s0, n in zip(self.starts, self.deltas, self.s_start, lengths, strict=True)
+        ]
+        self._s_start = self.s_start.tolist()
+        self._s_end = self.s_end.tolist()
 
     def project(
         self, x: float, y: float, s_lo: float = -math.inf, s_hi: float = math.inf
     ) -> tuple[float, float]:
         """Arc length and distance of the route point closest to (x, y).
 
-        Only segments overlapping ``[s_lo, s_hi]`` of arc length are searched, so that a
-        route which doubles back is not short-cut onto its other leg.
+        Only the part of the route with arc length in ``[s_lo, s_hi]`` is searched, so that
+        a route which doubles back is not short-cut onto its other leg.
         """
-        i0 = int(np.searchsorted(self.s_end, s_lo, side="left"))
-        i1 = int(np.searchsorted(self.s_start, s_hi, side="right"))
-        i0 = min(i0, self.starts.shape[0] - 1)
-        i1 = max(i1, i0 + 1)
-        starts = self.starts[i0:i1]
-        deltas = self.deltas[i0:i1]
-        px = x - starts[:, 0]
-        py = y - starts[:, 1]
-        t = (px * deltas[:, 0] + py * deltas[:, 1]) / self.length2[i0:i1]
-        # Only the part of each segment inside the window counts: one long segment may
-        # reach far beyond it (the far leg of a hairpin, say).
-        lengths = np.maximum(self.lengths[i0:i1], 1e-300)
-        t_lo = np.maximum((s_lo - self.s_start[i0:i1]) / lengths, 0.0)
-        t_hi = np.minimum((s_hi - self.s_start[i0:i1]) / lengths, 1.0)
-        t = np.minimum(np.maximum(t, t_lo), np.maximum(t_hi, t_lo))
-        d2 = (px - t * deltas[:, 0]) ** 2 + (py - t * deltas[:, 1]) ** 2
-        k = int(np.argmin(d2))
-        s = float(self.s_start[i0 + k] + t[k] * self.lengths[i0 + k])
-        return s, math.sqrt(float(d2[k]))
+        i0 = min(bisect.bisect_left(self._s_end, s_lo), len(self._segments) - 1)
+        i1 = max(bisect.bisect_right(self._s_start, s_hi), i0 + 1)
+        best_d2, best_s = math.inf, 0.0
+        for ax, ay, dx, dy, s0, length in self._segments[i0:i1]:
+            if length > 0.0:
+                t = ((x - ax) * dx + (y - ay) * dy) / (length * length)
+                # Only the part of a segment inside the window counts: one long segment
+                # may reach far beyond it (the far leg of a hairpin, say).
+                lo = max((s_lo - s0) / length, 0.0)
+                hi = max(min((s_hi - s0) / length, 1.0), lo)
+                t = min(max(t, lo), hi)
+            else:
+                t = 0.0
+            ex, ey = x - ax - t * dx, y - ay - t * dy
+            d2 = ex * ex + ey * ey
+            if d2 < best_d2:
+                best_d2, best_s = d2, s0 + t * length
+        return best_s, math.sqrt(best_d2)
 
     def pose_at(self, s: float) -> tuple[Point, float]:
         """The point at arc length ``s`` (clamped) and the heading [rad] of its segment."""

@@ -1,0 +1,95 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from navigator.cli.main import main
+from navigator.config import NavigatorConfig
+from navigator.sim import builtin_course
+from navigator.sim.runner import run_course
+
+REQUIRED = {
+    "format": str,
+    "course": str,
+    "seed": int,
+    "planner": str,
+    "outcome": str,
+    "progress_m": float,
+    "route_length_m": float,
+    "sim_time_s": float,
+    "wall_time_s": float,
+    "mean_speed_mps": float,
+    "min_clearance_m": float,
+    "cycles": int,
+    "cycle_time_ms": dict,
+}
+
+
+def test_summary_follows_the_spec() -> None:
+    result = run_course(builtin_course("straight"), NavigatorConfig(), seed=1)
+    summary = json.loads(json.dumps(result.summary))
+    for key, kind in REQUIRED.items():
+        assert isinstance(summary[key], kind), key
+    assert summary["format"] == "navigator-summary/1"
+    assert summary["outcome"] in {
+        "finished",
+        "collision",
+        "pothole",
+        "out_of_lane",
+        "stuck",
+        "timeout",
+        "error",
+    }
+    assert set(summary["cycle_time_ms"]) == {"median", "p99"}
+    assert summary["cycles"] > 0
+    assert 0.0 <= summary["progress_m"] <= summary["route_length_m"]
+
+
+def test_same_seed_same_run() -> None:
+    course = builtin_course("slalom")
+    a = run_course(course, NavigatorConfig(), seed=3)
+    b = run_course(course, NavigatorConfig(), seed=3)
+    timing = {"wall_time_s", "cycle_time_ms", "real_time_factor", "vision_time_ms"}
+    assert {k: v for k, v in a.summary.items() if k not in timing} == {
+        k: v for k, v in b.summary.items() if k not in timing
+    }
+    assert np.array_equal(a.trajectory, b.trajectory)
+
+
+def test_dead_end_never_hits_the_wall() -> None:
+    result = run_course(builtin_course("dead-end"), NavigatorConfig(), seed=0)
+    assert result.summary["outcome"] != "collision"
+
+
+def test_sim_cli_writes_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    assert main(["sim", "--course", "straight", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "straight:" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["course"] == "straight"
+    assert (out / "trajectory.png").stat().st_size > 10_000
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.png"]
+
+
+def test_bad_course_file_exits_2_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    course = tmp_path / "bad.yaml"
+    course.write_text(
+        "format: navigator-course/1\nname: x\nroute: [[0, 0]]\nstart: {x: 0, y: 0, yaw: 0}\n"
+    )
+    out = tmp_path / "run"
+    assert main(["sim", "--course", str(course), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err
+    assert "route" in err
+    assert not out.exists()
+
+
+def test_unknown_builtin_course_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "--course", "slalon"]) == 2
+    assert "slalom" in capsys.readouterr().err
