@@ -96,6 +96,6 @@ def test_bad_transforms_are_rejected() -> None:
     with pytest.raises(ValueError, match="3x3"):
         RigidTransform(np.eye(2), np.zeros(3))
     with pytest.raises(ValueError, match="finite"):
-        RigidTransform(np.eye(3), [0.0, math.nan, 0.0])
+        RigidTransform(np.eye(3), np.array([0.0, math.nan, 0.0]))
     with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
         RigidTransform.identity().apply([1.0, 2.0])

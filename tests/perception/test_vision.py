@@ -15,7 +15,7 @@ from hypothesis.extra.numpy import arrays
 from navigator.config import CameraRigParams, GridParams, VisionParams
 from navigator.geometry.camera import PinholeCamera, load_camera_info, rig_from_params
 from navigator.geometry.frames import RigidTransform
-from navigator.geometry.grid import grid_from_params
+from navigator.geometry.grid import base_from_grid_pixel, grid_from_params
 from navigator.geometry.render import Barrel, GlareSpot, GroundScene, PaintedLine, render_frame
 from navigator.perception.vision import (
     CameraStatus,
@@ -141,12 +141,16 @@ def test_a_frame_of_nothing_but_grass_gives_zero_evidence(
 def test_the_grass_model_follows_the_frame() -> None:
     for grass_bgr in ((100, 150, 125), (40, 110, 70)):
         frame = rendered(GroundScene(grass_bgr=grass_bgr, noise=4.0))[0]
-        expected = cv2.cvtColor(np.uint8([[grass_bgr]]), cv2.COLOR_BGR2HSV)[0, 0]
+        expected = cv2.cvtColor(np.array([[grass_bgr]], dtype=np.uint8), cv2.COLOR_BGR2HSV)[0, 0]
         small = cv2.resize(frame.image, (80, 60), interpolation=cv2.INTER_AREA)
+        hue, saturation, value = (
+            np.asarray(p, dtype=np.uint8) for p in cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
+        )
         flat = np.zeros((60, 80), dtype=np.uint8)  # no local contrast
-        grass = estimate_grass(cv2.cvtColor(small, cv2.COLOR_BGR2HSV), flat, PARAMS)
+        grass = estimate_grass(hue, saturation, value, flat, PARAMS)
         assert grass.hue_deg == pytest.approx(2.0 * float(expected[0]), abs=4.0)
-        assert grass.saturation == pytest.approx(float(expected[1]), abs=6.0)
+        whiteness = float(expected[2]) - float(expected[1])
+        assert grass.whiteness == pytest.approx(whiteness, abs=6.0)
         assert grass.value == pytest.approx(float(expected[2]), abs=4.0)
 
 
@@ -266,9 +270,9 @@ def test_pipeline_parameters_are_checked() -> None:
         VisionPipeline([], GEOMETRY, PARAMS)
     with pytest.raises(ValueError, match="unique"):
         VisionPipeline([CAMERAS[0], CAMERAS[0]], GEOMETRY, PARAMS)
-    with pytest.raises(ValueError, match="vision.subcells"):
+    with pytest.raises(ValueError, match=r"vision\.subcells"):
         VisionPipeline(CAMERAS, GEOMETRY, dataclasses.replace(PARAMS, subcells=0))
-    with pytest.raises(ValueError, match="vision.downsample 3"):
+    with pytest.raises(ValueError, match=r"vision\.downsample 3"):
         VisionPipeline(CAMERAS, GEOMETRY, dataclasses.replace(PARAMS, downsample=7 - 4))
 
 
@@ -304,8 +308,6 @@ def test_despeckle_removes_small_blobs_by_marked_area() -> None:
 
 
 def test_warp_maps_follow_the_homography_of_an_ideal_camera(pipeline: VisionPipeline) -> None:
-    from navigator.geometry.grid import base_from_grid_pixel
-
     camera = CAMERAS[0].downsampled(PARAMS.downsample)
     warp = pipeline.warps["left"]
     assert warp is not None
@@ -389,7 +391,7 @@ def jessii(shared_data: Path) -> tuple[PinholeCamera, VisionPipeline, Path]:
 def run_real(pipeline: VisionPipeline, path: Path) -> VisionResult:
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     assert image is not None, path
-    return pipeline.process([CameraFrame(0.0, "center", image)])
+    return pipeline.process([CameraFrame(0.0, "center", np.asarray(image, dtype=np.uint8))])
 
 
 @pytest.mark.realdata

@@ -457,7 +457,7 @@ boxes = st.builds(Box, far, finite, size, size, finite, size)
 walls = st.builds(
     Wall, st.lists(st.tuples(far, finite), min_size=2, max_size=4).map(tuple), size, size
 )
-text = st.text(st.characters(exclude_categories=("Cs", "Cc")), max_size=20)
+text = st.text(st.characters(codec="utf-8"), max_size=20)  # the file is UTF-8
 
 
 @st.composite

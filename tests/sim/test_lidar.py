@@ -5,7 +5,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from navigator.config import LaserMount
@@ -193,16 +193,21 @@ def test_params_are_checked() -> None:
 
 
 def brute_force_ranges(course: Course, pose: Pose2D, mount: LaserMount) -> np.ndarray:
-    """Every beam against every edge and circle, one at a time, in plain Python."""
+    """Every beam against every circle and every rectangle edge (a segment), one by one."""
     ox = pose.x + math.cos(pose.yaw) * mount.x
     oy = pose.y + math.sin(pose.yaw) * mount.x
-    edges: list[tuple[float, float, float, float]] = []
-    circles: list[tuple[float, float, float]] = []
+    angles = pose.yaw + np.radians(-90.0 + 0.5 * np.arange(361))
+    dx, dy = np.cos(angles), np.sin(angles)
+    best = np.full(361, np.inf)
     for thing in course.obstacles:
         if thing.height <= mount.z:
             continue
         if isinstance(thing, Barrel):
-            circles.append((thing.x, thing.y, thing.radius))
+            cx, cy = thing.x - ox, thing.y - oy
+            b = dx * cx + dy * cy
+            disc = b * b - (cx * cx + cy * cy - thing.radius**2)
+            root = b - np.sqrt(np.maximum(disc, 0.0))
+            best = np.minimum(best, np.where((disc >= 0) & (root >= 0), root, np.inf))
             continue
         rects = (
             [(thing.x, thing.y, thing.length / 2, thing.width / 2, thing.yaw)]
@@ -216,28 +221,14 @@ def brute_force_ranges(course: Course, pose: Pose2D, mount: LaserMount) -> np.nd
                 for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))
             ]
             for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
-                edges.append((ax, ay, bx, by))
-    result = np.full(361, np.inf)
-    for i in range(361):
-        angle = pose.yaw + math.radians(-90.0 + 0.5 * i)
-        dx, dy = math.cos(angle), math.sin(angle)
-        best = math.inf
-        for cx, cy, r in circles:
-            b = dx * (cx - ox) + dy * (cy - oy)
-            disc = b * b - ((cx - ox) ** 2 + (cy - oy) ** 2 - r * r)
-            if disc >= 0.0 and b - math.sqrt(disc) >= 0.0:
-                best = min(best, b - math.sqrt(disc))
-        for ax, ay, bx, by in edges:
-            ex, ey = bx - ax, by - ay
-            denominator = dx * ey - dy * ex
-            if abs(denominator) < 1e-15:
-                continue
-            t = ((ax - ox) * ey - (ay - oy) * ex) / denominator  # along the beam
-            u = ((ax - ox) * dy - (ay - oy) * dx) / denominator  # along the edge
-            if t >= 0.0 and 0.0 <= u <= 1.0:
-                best = min(best, t)
-        result[i] = best if best <= 8.0 else np.inf
-    return result
+                ex, ey = bx - ax, by - ay
+                denominator = dx * ey - dy * ex
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    t = ((ax - ox) * ey - (ay - oy) * ex) / denominator  # along the beam
+                    u = ((ax - ox) * dy - (ay - oy) * dx) / denominator  # along the edge
+                hit = (np.abs(denominator) > 1e-15) & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+                best = np.minimum(best, np.where(hit, t, np.inf))
+    return np.where(best <= 8.0, best, np.inf)
 
 
 tall = st.floats(0.5, 2.0)
@@ -261,7 +252,9 @@ things = st.one_of(
 )
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=80, deadline=None)
+# Found by this test: the laser inside a wall's bounding disc, the wall behind it.
+@example(obstacles=[Wall(((0.0, 0.0), (0.0, 2.0)), 0.25, 1.0)], x=0.0, y=1.0, yaw=0.5)
 @given(
     obstacles=st.lists(things, min_size=1, max_size=6),
     x=st.floats(-3, 3),

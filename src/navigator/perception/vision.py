@@ -22,9 +22,8 @@ releases the GIL inside its calls):
      neighbourhood), or
    - orange (construction barrels), a fixed test that does not depend on the grass model.
 
-   The tests are per-plane look-up tables whose bits are combined across the planes, so a
-   frame costs a resize, a colour conversion, a box filter, two subtractions, five table
-   look-ups and four bitwise operations.
+   The tests are thresholds on whole image planes combined with bitwise operations (all
+   vectorised OpenCV calls; a threshold is several times cheaper than a look-up table).
    A frame that is mostly black or blown out gives *no usable evidence* (its status says
    so) and its ground counts as unknown, never as free.
 2. **to ground**: each mask is remapped straight into the grid's sub-cell pixels (cell size
@@ -76,7 +75,6 @@ from navigator.types import (
 
 Int16Array = npt.NDArray[np.int16]
 
-_HUE_TEST, _WHITE_GLOBAL, _ORANGE_TEST, _WHITE_LOCAL = 1, 2, 4, 8
 _MAX_SUBCELLS = 8  # subcells**2 distinct levels must survive 8-bit area averaging
 _OUTSIDE = -16.0  # a remap coordinate outside every image: nothing is sampled there
 
@@ -96,7 +94,7 @@ class CameraStatus(enum.StrEnum):
 
 @dataclass(frozen=True, slots=True)
 class GrassModel:
-    """The grass colour of one frame: medians and robust spreads of hue [deg], S and V [0-255].
+    """The grass colour of one frame: medians and robust spreads of hue [deg] and value.
 
     ``whiteness`` is the median of W = V - S (bright and unsaturated is white);
     ``contrast_spread`` the spread of W above its local mean (the grass texture).
@@ -107,8 +105,6 @@ class GrassModel:
 
     hue_deg: float
     hue_spread_deg: float
-    saturation: float
-    saturation_spread: float
     value: float
     value_spread: float
     whiteness: float
@@ -257,26 +253,18 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
     if unusable is not None:
         return Segmentation(unusable, None, None)
 
-    hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-    hue, saturation, value = cv2.split(hsv)
+    hue, saturation, value = (_u8(p) for p in cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV)))
     # whiteness W = V - S, stored as W / 2 + 128 so that dull grass (S > V) is not clipped
-    whiteness = cv2.addWeighted(value, 0.5, saturation, -0.5, _WHITENESS_OFFSET)
-    window = (params.white_local_window, params.white_local_window)
-    smooth = (params.white_local_smooth, params.white_local_smooth)
+    whiteness = _u8(cv2.addWeighted(value, 0.5, saturation, -0.5, _WHITENESS_OFFSET))
     # local contrast: the whiteness of a small neighbourhood (a line is wider than a grass
-    # blade) above that of the surrounding window
-    contrast = cv2.subtract(cv2.blur(whiteness, smooth), cv2.blur(whiteness, window))
-    grass = estimate_grass(
-        _u8(cv2.resize(hsv, sample_size, interpolation=cv2.INTER_NEAREST)),
-        _u8(cv2.resize(contrast, sample_size, interpolation=cv2.INTER_NEAREST)),
-        params,
-    )
-    luts = _frame_luts(grass, params)
-    white = cv2.bitwise_and(cv2.LUT(whiteness, luts.whiteness), cv2.LUT(contrast, luts.contrast))
-    bits = cv2.bitwise_or(cv2.LUT(value, luts.value), white)
-    cv2.bitwise_and(bits, cv2.LUT(hue, luts.hue), dst=bits)
-    cv2.bitwise_and(bits, cv2.LUT(saturation, luts.saturation), dst=bits)
-    mask = _u8(cv2.threshold(bits, 0, 255, cv2.THRESH_BINARY)[1])
+    # blade) above that of the surrounding window, i.e. a top-hat of W
+    smooth = (params.white_local_smooth, params.white_local_smooth)
+    window = (params.white_local_window, params.white_local_window)
+    contrast = _u8(cv2.subtract(cv2.blur(whiteness, smooth), cv2.blur(whiteness, window)))
+    offset = step // 2
+    sample = (slice(offset, None, step), slice(offset, None, step))
+    grass = estimate_grass(hue[sample], saturation[sample], value[sample], contrast[sample], params)
+    mask = _classify(hue, saturation, value, whiteness, contrast, _thresholds(grass, params))
     marked = cv2.countNonZero(mask) / mask.size
     return Segmentation(CameraStatus.OK, mask, grass, marked)
 
@@ -320,36 +308,45 @@ _UPPER_QUARTILE_SIGMAS = 0.674
 
 
 def estimate_grass(
-    sample_hsv: UInt8Array, sample_contrast: UInt8Array, params: VisionParams
+    hue: UInt8Array,
+    saturation: UInt8Array,
+    value: UInt8Array,
+    contrast: UInt8Array,
+    params: VisionParams,
 ) -> GrassModel:
-    """The grass colour of a frame from a sample of its HSV pixels and local white contrast.
+    """The grass colour of a frame from a sample of its HSV planes and white contrast.
 
     Args:
-        sample_hsv: HSV pixels (OpenCV units), any shape ending in 3.
-        sample_contrast: the local whiteness contrast at the same pixels.
-        params: the prior box and fallback.
+        hue: OpenCV 8-bit hue (degrees / 2) of the sampled pixels.
+        saturation: their saturation.
+        value: their value.
+        contrast: their local whiteness contrast (the plane :func:`segment` computes).
+        params: the prior box and the fallback.
 
     Candidates are the pixels inside the prior box (hue range, minimum saturation and
     value); their medians and IQR / 1.349 spreads are the model. With fewer candidates
     than ``params.min_grass_fraction`` the prior box itself stands in.
     """
-    pixels = np.ascontiguousarray(sample_hsv, dtype=np.uint8).reshape(1, -1, 3)
-    contrast = np.ascontiguousarray(sample_contrast, dtype=np.uint8).reshape(1, -1)
-    low = (
-        math.ceil(_hue_units(params.grass_hue_min_deg)),
-        params.grass_min_saturation,
-        params.grass_min_value,
+    planes = [np.ascontiguousarray(p, dtype=np.uint8) for p in (hue, saturation, value, contrast)]
+    shape = planes[0].shape
+    if any(p.shape != shape for p in planes):
+        msg = f"grass sample planes differ in shape: {[p.shape for p in planes]}"
+        raise ValueError(msg)
+    hue_low = math.ceil(_hue_units(params.grass_hue_min_deg))
+    hue_high = math.floor(_hue_units(params.grass_hue_max_deg))
+    candidates = cv2.bitwise_and(
+        cv2.inRange(planes[0], hue_low, hue_high),
+        cv2.bitwise_and(
+            cv2.threshold(planes[1], params.grass_min_saturation - 1, 255, cv2.THRESH_BINARY)[1],
+            cv2.threshold(planes[2], params.grass_min_value - 1, 255, cv2.THRESH_BINARY)[1],
+        ),
     )
-    high = (math.floor(_hue_units(params.grass_hue_max_deg)), 255, 255)
-    candidates = cv2.inRange(pixels, low, high)
     count = cv2.countNonZero(candidates)
-    fraction = count / max(1, pixels.shape[1])
+    fraction = count / max(1, planes[0].size)
     if count == 0 or fraction < params.min_grass_fraction:
         return GrassModel(
             hue_deg=0.5 * (params.grass_hue_min_deg + params.grass_hue_max_deg),
             hue_spread_deg=0.25 * (params.grass_hue_max_deg - params.grass_hue_min_deg),
-            saturation=128.0,
-            saturation_spread=32.0,
             value=128.0,
             value_spread=32.0,
             whiteness=64.0,
@@ -358,9 +355,8 @@ def estimate_grass(
             candidate_fraction=fraction,
             from_prior=True,
         )
-    planes = [*cv2.split(pixels)]
-    planes.append(cv2.addWeighted(planes[2], 0.5, planes[1], -0.5, _WHITENESS_OFFSET))
-    planes.append(contrast)
+    whiteness = _u8(cv2.addWeighted(planes[2], 0.5, planes[1], -0.5, _WHITENESS_OFFSET))
+    planes = [planes[0], planes[2], whiteness, planes[3]]  # H, V, W, contrast
     histograms = np.stack(
         [cv2.calcHist([plane], [0], candidates, [256], [0, 256]).ravel() for plane in planes]
     ).astype(np.float64)
@@ -370,13 +366,11 @@ def estimate_grass(
     return GrassModel(
         hue_deg=2.0 * float(medians[0]),
         hue_spread_deg=2.0 * float(spreads[0]),
-        saturation=float(medians[1]),
-        saturation_spread=float(spreads[1]),
-        value=float(medians[2]),
-        value_spread=float(spreads[2]),
-        whiteness=2.0 * (float(medians[3]) - _WHITENESS_OFFSET),
-        whiteness_spread=2.0 * float(spreads[3]),
-        contrast_spread=max(1.0, 2.0 * float(quartiles[4, 2]) / _UPPER_QUARTILE_SIGMAS),
+        value=float(medians[1]),
+        value_spread=float(spreads[1]),
+        whiteness=2.0 * (float(medians[2]) - _WHITENESS_OFFSET),
+        whiteness_spread=2.0 * float(spreads[2]),
+        contrast_spread=max(1.0, 2.0 * float(quartiles[3, 2]) / _UPPER_QUARTILE_SIGMAS),
         candidate_fraction=fraction,
         from_prior=False,
     )
@@ -389,82 +383,103 @@ def _quartiles(histograms: FloatArray) -> FloatArray:
     """Quartiles (rows x 3) of rows of 8-bit histograms.
 
     A quantile q of a histogram is the first level whose cumulative count reaches q x total
-    (the lower quantile, as the values are whole levels).
+    (the lower quantile, as the values are whole levels): the number of levels below it.
     """
-    rows = histograms.shape[0]
     cumulative = np.cumsum(histograms, axis=1)
-    totals = cumulative[:, -1]
-    # one searchsorted for all rows: row r is lifted by r x (largest total + 1), keeping the
-    # concatenated cumulative counts increasing
-    lift = (float(totals.max()) + 1.0) * np.arange(rows)
-    flat = (cumulative + lift[:, None]).ravel()
-    targets = (totals[:, None] * _QUARTILES + lift[:, None]).ravel()
-    levels = np.searchsorted(flat, targets, side="left") - 256 * np.repeat(np.arange(rows), 3)
-    return np.asarray(levels.reshape(rows, 3), dtype=np.float64)
+    targets = cumulative[:, -1:] * _QUARTILES
+    below = cumulative[:, None, :] < targets[:, :, None]
+    return np.asarray(np.count_nonzero(below, axis=2), dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True)
-class _FrameLuts:
-    """The look-up tables of one frame, one per image plane.
+class SegmentationThresholds:
+    """The 8-bit levels one frame is segmented with (inclusive bounds).
 
-    A pixel is marked when ``hue & saturation & (value | (whiteness & contrast))`` of its
-    planes' table entries is non-zero.
+    Hue in OpenCV units (degrees / 2); whiteness levels on the W / 2 + 128 plane and the
+    contrast level on the contrast / 2 plane, as :func:`segment` stores them.
     """
 
-    hue: UInt8Array
-    saturation: UInt8Array
-    value: UInt8Array
-    whiteness: UInt8Array
-    contrast: UInt8Array
+    grass_hue_low: int
+    grass_hue_high: int
+    hue_min_saturation: int
+    hue_min_value: int
+    white_max_saturation: int
+    white_global_level: int
+    white_local_level: int
+    white_contrast_level: int
+    orange_hue_low: int
+    orange_hue_high: int
+    orange_min_saturation: int
+    orange_min_value: int
 
 
-@functools.lru_cache(maxsize=16)
-def _static_luts(params: VisionParams) -> tuple[UInt8Array, UInt8Array, UInt8Array]:
-    """The table bits that do not depend on the frame: orange, and the fixed saturation limits."""
-    levels = np.arange(256)
-    lut_h = np.full(256, _WHITE_GLOBAL | _WHITE_LOCAL, dtype=np.uint8)  # white is any hue
-    orange_hue = (levels >= _hue_units(params.orange_hue_min_deg)) & (
-        levels <= _hue_units(params.orange_hue_max_deg)
-    )
-    lut_h[orange_hue] |= _ORANGE_TEST
-    lut_s = np.zeros(256, dtype=np.uint8)
-    lut_s[levels >= params.orange_min_saturation] |= _ORANGE_TEST
-    lut_s[levels >= params.hue_min_saturation] |= _HUE_TEST
-    lut_s[levels <= params.white_max_saturation] |= _WHITE_GLOBAL | _WHITE_LOCAL
-    lut_v = np.zeros(256, dtype=np.uint8)
-    lut_v[levels >= params.orange_min_value] |= _ORANGE_TEST
-    for lut in (lut_h, lut_s, lut_v):
-        lut.setflags(write=False)
-    return lut_h, lut_s, lut_v
-
-
-def _frame_luts(grass: GrassModel, params: VisionParams) -> _FrameLuts:
-    """The tables of one frame: the static bits plus the thresholds from its grass model."""
-    static_h, static_s, static_v = _static_luts(params)
-    lut_h, lut_v = static_h.copy(), static_v.copy()
-    # hue test: outside the grass hue band, where saturated and not in shadow
+def _thresholds(grass: GrassModel, params: VisionParams) -> SegmentationThresholds:
+    """The levels of one frame: fixed bounds plus those from its grass model."""
     half_band = _hue_units(
         params.grass_hue_sigmas * grass.hue_spread_deg + params.grass_hue_margin_deg
     )
     hue = _hue_units(grass.hue_deg)
-    low, high = math.floor(hue - half_band), math.ceil(hue + half_band)
-    lut_h[: max(0, low)] |= _HUE_TEST
-    lut_h[min(256, high + 1) :] |= _HUE_TEST
     shadow = grass.value - params.shadow_sigmas * grass.value_spread
-    lut_v[max(0, math.ceil(max(float(params.hue_min_value), shadow))) :] |= _HUE_TEST
-    # white tests: whiter than this frame's grass by its own spread (global, clamped), or
-    # whiter than the grass around it (local contrast) and at least a little whiter overall
     white = grass.whiteness + params.white_sigmas * grass.whiteness_spread
     white = min(max(white, params.white_floor), params.white_ceiling)
     local = grass.whiteness + params.white_local_min_sigmas * grass.whiteness_spread
     contrast = max(params.white_local_floor, params.white_local_sigmas * grass.contrast_spread)
-    # the planes hold W / 2 + 128 and its local contrast / 2 (see segment)
-    lut_w = np.zeros(256, dtype=np.uint8)
-    lut_w[_whiteness_level(local) :] |= _WHITE_LOCAL
-    lut_w[_whiteness_level(white) :] |= _WHITE_GLOBAL
-    lut_c = np.full(256, _WHITE_GLOBAL, dtype=np.uint8)
-    lut_c[max(1, min(255, math.ceil(0.5 * contrast))) :] |= _WHITE_LOCAL
-    return _FrameLuts(lut_h, static_s, lut_v, lut_w, lut_c)
+    return SegmentationThresholds(
+        grass_hue_low=max(0, math.floor(hue - half_band)),
+        grass_hue_high=min(255, math.ceil(hue + half_band)),
+        hue_min_saturation=params.hue_min_saturation,
+        hue_min_value=max(0, math.ceil(max(float(params.hue_min_value), shadow))),
+        white_max_saturation=params.white_max_saturation,
+        white_global_level=_whiteness_level(white),
+        white_local_level=_whiteness_level(local),
+        white_contrast_level=max(1, min(255, math.ceil(0.5 * contrast))),
+        orange_hue_low=math.ceil(_hue_units(params.orange_hue_min_deg)),
+        orange_hue_high=math.floor(_hue_units(params.orange_hue_max_deg)),
+        orange_min_saturation=params.orange_min_saturation,
+        orange_min_value=params.orange_min_value,
+    )
+
+
+def _at_least(plane: UInt8Array, level: int) -> UInt8Array:
+    """255 where ``plane >= level``, else 0 (a threshold: far cheaper than a table)."""
+    if level <= 0:
+        return np.full_like(plane, 255)
+    return _u8(cv2.threshold(plane, level - 1, 255, cv2.THRESH_BINARY)[1])
+
+
+def _classify(
+    hue: UInt8Array,
+    saturation: UInt8Array,
+    value: UInt8Array,
+    whiteness: UInt8Array,
+    contrast: UInt8Array,
+    t: SegmentationThresholds,
+) -> UInt8Array:
+    """The mask (0 / 255) of pixels passing the hue, white or orange test."""
+    # hue test: saturated, not in shadow, and outside the grass hue band
+    coloured = cv2.bitwise_and(
+        _at_least(saturation, t.hue_min_saturation), _at_least(value, t.hue_min_value)
+    )
+    # a & ~b as a saturating subtraction of 0/255 masks
+    mask = cv2.subtract(coloured, cv2.inRange(hue, t.grass_hue_low, t.grass_hue_high))
+    # white tests: globally whiter than grass, or locally whiter and a little whiter overall
+    local = cv2.bitwise_and(
+        _at_least(whiteness, t.white_local_level), _at_least(contrast, t.white_contrast_level)
+    )
+    white = cv2.bitwise_or(local, _at_least(whiteness, t.white_global_level))
+    unsaturated = _u8(
+        cv2.threshold(saturation, t.white_max_saturation, 255, cv2.THRESH_BINARY_INV)[1]
+    )
+    cv2.bitwise_or(mask, cv2.bitwise_and(white, unsaturated), dst=mask)
+    # orange test
+    orange = cv2.bitwise_and(
+        cv2.inRange(hue, t.orange_hue_low, t.orange_hue_high),
+        cv2.bitwise_and(
+            _at_least(saturation, t.orange_min_saturation), _at_least(value, t.orange_min_value)
+        ),
+    )
+    cv2.bitwise_or(mask, orange, dst=mask)
+    return _u8(mask)
 
 
 # --- ground projection, composite, decimation, despeckling --------------------------------

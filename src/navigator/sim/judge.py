@@ -147,9 +147,11 @@ class Judge:
 
     @property
     def min_clearance_m(self) -> float:
-        """Smallest footprint-to-obstacle distance [m] seen (0 on contact; inf if none).
+        """Smallest footprint-to-obstacle distance [m] seen so far (0 on contact).
 
-        The leader is not an obstacle here (its distance is the follower's business).
+        Exact whenever it is below ``params.clearance_horizon``; inf if no obstacle ever
+        came that close. The leader is not an obstacle here (following it is measured by
+        whoever drives the follower).
         """
         return self._min_clearance
 

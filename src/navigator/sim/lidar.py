@@ -112,10 +112,11 @@ class SimulatedLms200:
         self._cx, self._cy, self._cr = (np.ascontiguousarray(circles[:, i]) for i in range(3))
         # An object is a candidate when its centre is within range_max + its bound.
         self._circle_reach2 = (reach + self._cr) ** 2
-        boxes = solids.boxes[solids.boxes[:, 5] > self.mount.z]
+        tall = solids.boxes[:, 5] > self.mount.z
+        boxes = solids.boxes[tall]
         self._bx, self._by = np.ascontiguousarray(boxes[:, 0]), np.ascontiguousarray(boxes[:, 1])
         self._box_rows = [tuple(float(v) for v in row[2:5]) for row in boxes]  # hl, hw, yaw
-        self._box_bound = np.hypot(boxes[:, 2], boxes[:, 3])
+        self._box_bound = solids.box_bound[tall]
         self._box_reach2 = (reach + self._box_bound) ** 2
         self._leader = LeaderTrack(course.leader) if course.leader is not None else None
         p = self.params
@@ -217,12 +218,14 @@ class SimulatedLms200:
         p = self.params
         bearing = math.atan2(y, x) - laser.yaw
         bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
-        half = math.asin(bound / distance) if distance > bound else math.pi
-        centre = (bearing - p.angle_min) / p.angle_increment
-        spread = half / p.angle_increment
-        # One beam of slack each side: the exact test decides the edge beams.
-        lo = max(math.floor(centre - spread), 0)
-        hi = min(math.ceil(centre + spread), p.beam_count - 1)
+        if distance > bound:
+            centre = (bearing - p.angle_min) / p.angle_increment
+            spread = math.asin(bound / distance) / p.angle_increment
+            # One beam of slack each side: the exact test decides the edge beams.
+            lo = max(math.floor(centre - spread), 0)
+            hi = min(math.ceil(centre + spread), p.beam_count - 1)
+        else:
+            lo, hi = 0, p.beam_count - 1
         if hi < lo:
             return None
         candidates.first.append(lo)

@@ -55,11 +55,6 @@ class Solids:
     box_source: IntArray
 
     @property
-    def circle_bound(self) -> FloatArray:
-        """Radius of each circle (its bounding circle)."""
-        return self.circles[:, 2]
-
-    @property
     def box_bound(self) -> FloatArray:
         """Radius of the circle around each box's centre that holds the whole box."""
         return np.hypot(self.boxes[:, 2], self.boxes[:, 3])
@@ -353,9 +348,9 @@ class RouteTrack:
                 t = ((x - ax) * dx + (y - ay) * dy) / (length * length)
                 # Only the part of a segment inside the window counts: one long segment
                 # may reach far beyond it (the far leg of a hairpin, say).
-                lo = max((s_lo - s0) / length, 0.0)
-                hi = max(min((s_hi - s0) / length, 1.0), lo)
-                t = min(max(t, lo), hi)
+                lo = (s_lo - s0) / length if s0 < s_lo else 0.0
+                hi = (s_hi - s0) / length if s0 + length > s_hi else 1.0
+                t = max(min(t, hi), lo)
             else:
                 t = 0.0
             ex, ey = x - ax - t * dx, y - ay - t * dy
