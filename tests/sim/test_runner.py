@@ -93,3 +93,41 @@ def test_bad_course_file_exits_2_and_writes_nothing(
 def test_unknown_builtin_course_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sim", "--course", "slalon"]) == 2
     assert "slalom" in capsys.readouterr().err
+
+
+def test_course_cli_generate_list_show(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    course = tmp_path / "c.yaml"
+    assert (
+        main(["course", "generate", "--kind", "autonomous", "--seed", "4", "--out", str(course)])
+        == 0
+    )
+    assert main(["course", "list"]) == 0
+    assert main(["course", "show", str(course), "--out", str(tmp_path / "c.png")]) == 0
+    out = capsys.readouterr().out
+    assert "slalom" in out
+    assert (tmp_path / "c.png").stat().st_size > 10_000
+    assert main(["course", "generate", "--kind", "rally", "--out", str(course)]) == 2
+
+
+def test_bench_courses_reports_a_table_and_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(
+        [
+            "bench",
+            "courses",
+            "--kind",
+            "autonomous",
+            "--n",
+            "2",
+            "--seed",
+            "5",
+            "--workers",
+            "1",
+            "--json",
+        ]
+    )
+    assert code == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["n"] == 2
+    assert [run["seed"] for run in report["runs"]] == [5, 6]
+    assert sum(report["outcomes"].values()) == 2
+    assert 0.0 <= report["finished_pct"] <= 100.0

@@ -246,14 +246,13 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
         if factor > 1
         else np.ascontiguousarray(image)
     )
+    hue, saturation, value = (_u8(p) for p in cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV)))
+    # the frame's statistics come from a sparse, regular sample of pixels
     step = params.sample_step
-    sample_size = (max(1, small.shape[1] // step), max(1, small.shape[0] // step))
-    sample_bgr = _u8(cv2.resize(small, sample_size, interpolation=cv2.INTER_NEAREST))
-    unusable = _unusable_status(sample_bgr, params)
+    sample = (slice(step // 2, None, step), slice(step // 2, None, step))
+    unusable = _unusable_status(saturation[sample], value[sample], params)
     if unusable is not None:
         return Segmentation(unusable, None, None)
-
-    hue, saturation, value = (_u8(p) for p in cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV)))
     # whiteness W = V - S, stored as W / 2 + 128 so that dull grass (S > V) is not clipped
     whiteness = _u8(cv2.addWeighted(value, 0.5, saturation, -0.5, _WHITENESS_OFFSET))
     # local contrast: the whiteness of a small neighbourhood (a line is wider than a grass
@@ -261,8 +260,6 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
     smooth = (params.white_local_smooth, params.white_local_smooth)
     window = (params.white_local_window, params.white_local_window)
     contrast = _u8(cv2.subtract(cv2.blur(whiteness, smooth), cv2.blur(whiteness, window)))
-    offset = step // 2
-    sample = (slice(offset, None, step), slice(offset, None, step))
     grass = estimate_grass(hue[sample], saturation[sample], value[sample], contrast[sample], params)
     mask = _classify(hue, saturation, value, whiteness, contrast, _thresholds(grass, params))
     marked = cv2.countNonZero(mask) / mask.size
@@ -274,17 +271,20 @@ def _u8(array: object) -> UInt8Array:
     return np.asarray(array, dtype=np.uint8)
 
 
-def _unusable_status(sample_bgr: UInt8Array, params: VisionParams) -> CameraStatus | None:
-    pixels = sample_bgr.reshape(1, -1, 3)
-    limit = params.max_unusable_fraction * pixels.shape[1]
-    dark = max(0, params.dark_value - 1)
-    if (
-        params.dark_value > 0
-        and cv2.countNonZero(cv2.inRange(pixels, (0, 0, 0), (dark, dark, dark))) >= limit
-    ):
+def _unusable_status(
+    saturation: UInt8Array, value: UInt8Array, params: VisionParams
+) -> CameraStatus | None:
+    """DARK or SATURATED when that share of the sampled pixels is black or blown out.
+
+    In HSV, V is the largest of B, G, R and V (255 - S) / 255 the smallest: a pixel is
+    black when V < dark_value, blown out when the smallest channel is >= saturated_value.
+    """
+    v = value.astype(np.int32)
+    limit = params.max_unusable_fraction * v.size
+    if np.count_nonzero(v < params.dark_value) >= limit:
         return CameraStatus.DARK
-    bright = params.saturated_value
-    if cv2.countNonZero(cv2.inRange(pixels, (bright, bright, bright), (255, 255, 255))) >= limit:
+    smallest_x255 = v * (255 - saturation.astype(np.int32))
+    if np.count_nonzero(smallest_x255 >= 255 * params.saturated_value) >= limit:
         return CameraStatus.SATURATED
     return None
 

@@ -262,6 +262,8 @@ class AlleywayPlanner:
                 vfh.look_ahead * np.sin(np.abs(self.layout.centres))
             )
         self._corridor_pod = vfh.pod_scale * (1.0 - np.minimum(reach, 1.0))
+        # Compile (or load from numba's cache) the kernels now, at start-up, not mid-run.
+        self.plan(PolarHistogram(self.layout.centres, np.zeros(self.layout.count)))
 
     def plan(self, histogram: PolarHistogram) -> AlleywayResult:
         """Run section 4 on one fused histogram."""

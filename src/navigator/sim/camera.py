@@ -38,7 +38,7 @@ What is drawn, in this order:
    the lens) and filled; faces are Lambert-shaded for the sun (``ambient`` + diffuse), the
    quantised shading levels letting one ``cv2.fillPoly`` draw all faces of a colour.
 
-Steps 1-4 run at ``1 / ground_downsample`` of the resolution (half by default) and are
+Steps 1-4 run at ``1 / draw_downsample`` of the resolution (half by default) and are
 upsampled bilinearly; the ground texture is magnified there anyway (a texel of 2 cm
 spans 2-5 pixels below the middle of the image), and the vision pipeline area-averages
 frames to half resolution before it segments them. Glare and solids are drawn at full
@@ -137,7 +137,7 @@ class RenderParams:
     texture_resolution: float = 0.02  # [m] per texel: a 3 in line is 3.8 texels wide
     tile_texels: int = 320  # tiles of 320 x 320 texels (6.4 m square)
     cache_tiles: int = 48  # LRU cache: 48 x 300 kB of tiles at most
-    ground_downsample: int = 2  # the ground is warped at 1/2 resolution, then upsampled
+    draw_downsample: int = 2  # the ground is warped at 1/2 resolution, then upsampled
     max_range: float = 20.0  # [m] ground and solids are drawn out to this from the camera
     fog_start: float = 0.6  # fraction of max_range where the ground begins to fade into haze
     grass_bgr: Bgr = (62, 128, 84)  # lush grass: hue 100 deg, S 131, V 128
@@ -258,8 +258,8 @@ class RenderParams:
             if not isinstance(value, int) or value < least:
                 msg = f"RenderParams.{name} must be an int >= {least}, got {value!r}"
                 raise RenderError(msg)
-        if self.ground_downsample not in (1, 2, 4):
-            msg = f"RenderParams.ground_downsample must be 1, 2 or 4, got {self.ground_downsample}"
+        if self.draw_downsample not in (1, 2, 4):
+            msg = f"RenderParams.draw_downsample must be 1, 2 or 4, got {self.draw_downsample}"
             raise RenderError(msg)
         if not 0.0 < self.sun_elevation_deg <= 90.0:
             msg = (
@@ -735,7 +735,7 @@ class CourseRenderer:
                 course, params and seed); a new one when None.
 
         Raises:
-            RenderError: the image size is not divisible by ``ground_downsample``, or the
+            RenderError: the image size is not divisible by ``draw_downsample``, or the
                 texture was built for another course, params or seed.
         """
         params = RenderParams() if params is None else params
@@ -743,11 +743,11 @@ class CourseRenderer:
             msg = f"CourseRenderer needs a PinholeCamera, got {type(camera).__name__}"
             raise RenderError(msg)
         k = camera.intrinsics
-        f = params.ground_downsample
+        f = params.draw_downsample
         if k.width % f or k.height % f:
             msg = (
                 f"camera {camera.camera_id!r}: image {k.width} x {k.height} is not divisible "
-                f"by RenderParams.ground_downsample {f}"
+                f"by RenderParams.draw_downsample {f}"
             )
             raise RenderError(msg)
         if texture is None:
@@ -761,9 +761,9 @@ class CourseRenderer:
         self.seed = int(seed)
         self.texture = texture
         self._camera_salt = zlib.crc32(camera.camera_id.encode("utf-8"))
-        self._ground_camera = camera.downsampled(f) if f > 1 else camera
+        self._draw_camera = camera.downsampled(f) if f > 1 else camera
         self._shape = (k.height, k.width, 3)
-        gk = self._ground_camera.intrinsics
+        gk = self._draw_camera.intrinsics
         self._small_shape = (gk.height, gk.width, 3)
         self._small = np.zeros(self._small_shape, dtype=np.uint8)
         optical2base = camera.optical2base
@@ -784,7 +784,7 @@ class CourseRenderer:
 
     def _setup_ground(self) -> None:
         p = self.params
-        cam = self._ground_camera
+        cam = self._draw_camera
         gh, gw = self._small_shape[:2]
         us, vs = np.meshgrid(np.arange(gw, dtype=np.float64), np.arange(gh, dtype=np.float64))
         pixels = np.column_stack((us.ravel(), vs.ravel()))
@@ -838,7 +838,7 @@ class CourseRenderer:
     def _background(self, pixels: FloatArray, ground: npt.NDArray[np.bool_]) -> UInt8Array:
         """Sky (by the elevation of each pixel's ray) where there is no ground, haze below."""
         p = self.params
-        k = self._ground_camera.intrinsics
+        k = self._draw_camera.intrinsics
         xn, yn = (pixels[:, 0] - k.cx) / k.fx, (pixels[:, 1] - k.cy) / k.fy
         x, y, ok = k.undistort(xn, yn)
         x, y = np.where(ok, x, xn), np.where(ok, y, yn)
@@ -864,7 +864,7 @@ class CourseRenderer:
             if clipped is None:
                 continue
             base = clipped @ self._base_from_optical_rotation.T + self._optical_origin
-            pixels, valid = self._ground_camera.pixel_from_base(base)
+            pixels, valid = self._draw_camera.pixel_from_base(base)
             if not valid.all():
                 continue
             cv2.fillPoly(mask, [_fixed(pixels)], 255, cv2.LINE_AA, _SHIFT)
@@ -929,7 +929,7 @@ class CourseRenderer:
 
     def _setup_frustum(self) -> None:
         """Inward side planes (optical frame) of the image, for culling solids."""
-        k = self.camera.intrinsics
+        k = self._draw_camera.intrinsics
         edge_u = np.arange(0.0, k.width, 8.0)
         edge_v = np.arange(0.0, k.height, 8.0)
         border = np.concatenate(
@@ -991,14 +991,20 @@ class CourseRenderer:
             image = out
         if rng is None:
             rng = self.frame_rng(t)
-        downsampled = self.params.ground_downsample > 1
+        downsampled = self.params.draw_downsample > 1
         small = self._small if downsampled else image
-        self._draw_ground(pose, rng, small)
+        self._draw_ground(pose, small)
+        self._draw_glare_and_solids(pose, t, rng, small)
+        if self._noise is not None:
+            dy, dx = divmod(int(rng.integers(0, _NOISE_PAD * _NOISE_PAD)), _NOISE_PAD)
+            gh, gw = small.shape[:2]
+            plus, minus = self._noise
+            cv2.add(small, plus[dy : dy + gh, dx : dx + gw], dst=small)
+            cv2.subtract(small, minus[dy : dy + gh, dx : dx + gw], dst=small)
         if downsampled:
             cv2.resize(
                 small, (self._shape[1], self._shape[0]), dst=image, interpolation=cv2.INTER_LINEAR
             )
-        self._draw_glare_and_solids(pose, t, rng, image)
         return image
 
     def frame(self, pose: Pose2D, t: float, rng: np.random.Generator | None = None) -> CameraFrame:
@@ -1052,8 +1058,8 @@ class CourseRenderer:
             self.windows_built += 1
         return self._window, i0 * extent, j0 * extent
 
-    def _draw_ground(self, pose: Pose2D, rng: np.random.Generator, small: UInt8Array) -> None:
-        """Steps 1-4 of the module docstring, at the ground resolution."""
+    def _draw_ground(self, pose: Pose2D, small: UInt8Array) -> None:
+        """Steps 1-3 of the module docstring."""
         p = self.params
         first = self._first_row
         if first > 0:
@@ -1105,12 +1111,6 @@ class CourseRenderer:
             r, c, attenuation = self._shadow
             roi = small[r, c]
             cv2.multiply(roi, attenuation, dst=roi, scale=1.0 / 255.0)
-        if self._noise is not None:
-            dy, dx = divmod(int(rng.integers(0, _NOISE_PAD * _NOISE_PAD)), _NOISE_PAD)
-            gh, gw = small.shape[:2]
-            plus, minus = self._noise
-            cv2.add(small, plus[dy : dy + gh, dx : dx + gw], dst=small)
-            cv2.subtract(small, minus[dy : dy + gh, dx : dx + gw], dst=small)
 
     def _optical_from_world(self, pose: Pose2D) -> tuple[FloatArray, FloatArray]:
         """Rotation and translation taking world points into the optical frame at ``pose``."""
@@ -1217,9 +1217,9 @@ class CourseRenderer:
         """
         if self.camera.intrinsics.has_distortion:
             base = optical @ self._base_from_optical_rotation.T + self._optical_origin
-            pixels, valid = self.camera.pixel_from_base(base)
+            pixels, valid = self._draw_camera.pixel_from_base(base)
             return pixels, np.asarray(valid, dtype=np.bool_)
-        k = self.camera.intrinsics
+        k = self._draw_camera.intrinsics
         depth = optical[:, 2]
         valid = depth > _MIN_DEPTH
         with np.errstate(divide="ignore", invalid="ignore"):
