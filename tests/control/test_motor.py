@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -86,7 +87,7 @@ def test_watchdog_stops_the_wheels_after_link_loss_at_the_decel_limit() -> None:
     assert trip_time - last_command <= 0.25 + dt + 1e-9
     assert abs(speeds[-1]) < 0.05
     # and the wheels slow no faster than the deceleration limit allows
-    decel = max(abs(b - a) / dt for a, b in zip(speeds, speeds[1:], strict=False))
+    decel = max(abs(b - a) / dt for a, b in itertools.pairwise(speeds))
     assert decel <= CONFIG.vehicle.max_wheel_accel * 1.001
 
 

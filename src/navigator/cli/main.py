@@ -46,7 +46,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"navigator {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    bench = sub.add_parser("bench", help="benchmarks that print measured numbers")
+    bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    _add_core_commands(sub, bench_sub)
+    _add_sim_commands(sub, bench_sub)
+    demo = sub.add_parser("demo", help="what `make demo` runs")
+    demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    demo.set_defaults(run=lambda a: commands.demo(a.out))
 
+    return parser
+
+
+# argparse exposes no public name for the subparsers action type.
+Subparsers = argparse._SubParsersAction
+
+
+def _add_core_commands(
+    sub: Subparsers[argparse.ArgumentParser], bench_sub: Subparsers[argparse.ArgumentParser]
+) -> None:
     decide = sub.add_parser("decide", help="one steering decision from one laser scan")
     decide.add_argument("--scan", type=Path, required=True, help="JSON LaserScan or CARMEN log")
     decide.add_argument("--carmen-line", type=int, help="which scan of a CARMEN log (0-based)")
@@ -70,8 +87,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config(figures)
     figures.set_defaults(run=lambda a: commands.figures(a.out, config_path=a.config))
 
-    bench = sub.add_parser("bench", help="benchmarks that print measured numbers")
-    bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")
     core = bench_sub.add_parser("core", help="scan -> command wall time, one thread")
     core.add_argument("--json", action="store_true", help="print the report as JSON")
     core.add_argument("--repeats", type=int, default=5, help="passes over the scans (default 5)")
@@ -88,6 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
         )
     )
 
+
+def _add_sim_commands(
+    sub: Subparsers[argparse.ArgumentParser], bench_sub: Subparsers[argparse.ArgumentParser]
+) -> None:
     simulate = sub.add_parser("sim", help="drive a course closed-loop on the simulator")
     simulate.add_argument(
         "--course",
@@ -147,11 +166,6 @@ def build_parser() -> argparse.ArgumentParser:
             config_path=a.config,
         )
     )
-
-    demo = sub.add_parser("demo", help="what `make demo` runs")
-    demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
-    demo.set_defaults(run=lambda a: commands.demo(a.out))
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

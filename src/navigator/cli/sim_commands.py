@@ -119,9 +119,8 @@ def course_generate(kind: str, seed: int, out: Path, length: float | None = None
         raise InputError(msg)
     course = generate_course(kind, seed, length=length)
     write_course(course, out)
-    print(
-        f"wrote {out}: {course.name}, {len(course.obstacles)} obstacles, {len(course.potholes)} potholes"
-    )
+    contents = f"{len(course.obstacles)} obstacles, {len(course.potholes)} potholes"
+    print(f"wrote {out}: {course.name}, {contents}")
     return 0
 
 
@@ -243,8 +242,10 @@ def courses_report(
 def format_courses_table(report: dict[str, Any]) -> str:
     """The human table of ``bench courses``."""
     lines = [
-        f"{report['n']} {report['kind']} courses from seed {report['seed']}, planner "
-        f"{report['planner']}:",
+        (
+            f"{report['n']} {report['kind']} courses from seed {report['seed']}, planner "
+            f"{report['planner']}:"
+        ),
         f"  finished        {report['finished_pct']:6.1f} %",
         f"  mean progress   {report['mean_progress_pct']:6.1f} % of the route",
         f"  mean speed      {report['mean_speed_mps']:6.2f} m/s",

@@ -766,6 +766,10 @@ class CourseRenderer:
         gk = self._draw_camera.intrinsics
         self._small_shape = (gk.height, gk.width, 3)
         self._small = np.zeros(self._small_shape, dtype=np.uint8)
+        # full pixel u shows small pixel (u - (f - 1) / 2) / f (see Intrinsics.downsampled)
+        self._upsample = np.array(
+            [[1.0 / f, 0.0, -0.5 * (f - 1) / f], [0.0, 1.0 / f, -0.5 * (f - 1) / f]]
+        )
         optical2base = camera.optical2base
         self._optical_origin = optical2base.translation.copy()
         self._base_from_optical_rotation = optical2base.rotation.copy()
@@ -1002,8 +1006,15 @@ class CourseRenderer:
             cv2.add(small, plus[dy : dy + gh, dx : dx + gw], dst=small)
             cv2.subtract(small, minus[dy : dy + gh, dx : dx + gw], dst=small)
         if downsampled:
-            cv2.resize(
-                small, (self._shape[1], self._shape[0]), dst=image, interpolation=cv2.INTER_LINEAR
+            # bilinear upsampling as cv2.resize does it (pixel centres aligned), but through
+            # warpAffine, whose fixed-point path is about twice as fast
+            cv2.warpAffine(
+                small,
+                self._upsample,
+                (self._shape[1], self._shape[0]),
+                dst=image,
+                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                borderMode=cv2.BORDER_REPLICATE,
             )
         return image
 
@@ -1222,8 +1233,8 @@ class CourseRenderer:
         k = self._draw_camera.intrinsics
         depth = optical[:, 2]
         valid = depth > _MIN_DEPTH
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inverse = np.where(valid, 1.0 / depth, np.nan)
+        inverse = np.full(depth.shape, np.nan)
+        np.divide(1.0, depth, out=inverse, where=valid)
         pixels = np.empty((optical.shape[0], 2))
         pixels[:, 0] = k.fx * optical[:, 0] * inverse + k.cx
         pixels[:, 1] = k.fy * optical[:, 1] * inverse + k.cy

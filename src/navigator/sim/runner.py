@@ -33,7 +33,7 @@ from navigator.sim.course import Course
 from navigator.sim.judge import Judge, Outcome
 from navigator.sim.lidar import SimulatedLms200
 from navigator.sim.vehicle import DiffDrivePlant, MotorPlantParams
-from navigator.types import FloatArray, Pose2D, PolarHistogram, SteeringCommand
+from navigator.types import FloatArray, LaserScan, PolarHistogram, Pose2D, SteeringCommand
 
 SUMMARY_FORMAT = "navigator-summary/1"
 
@@ -93,103 +93,147 @@ def run_course(
         manager_params: the manager's staleness rules.
         progress: called now and then with (simulated time, progress along the route).
     """
-    p = params if params is not None else SimParams()
-    rngs = np.random.default_rng(seed).spawn(2)
-    laser_rng = rngs[0]
-    lidar = SimulatedLms200(course, config.laser)
-    manager = NavigationManager(config, planner, manager_params, expect_cameras=vision is not None)
-    start = Pose2D(course.start.x, course.start.y, course.start.yaw)
-    plant = DiffDrivePlant(config.vehicle, config.pid, config.odometry, start, p.plant)
-    motor = MotorController(config.vehicle, config.pid, config.odometry, p.watchdog)
-    judge = Judge(course, config.vehicle)
+    loop = ClosedLoop(course, config, seed, planner, vision, params, manager_params)
+    return loop.run(progress)
 
-    dt = 1.0 / p.physics_rate
-    scan_period = lidar.period
-    camera_period = 1.0 / p.camera_rate
-    scans: deque[tuple[float, Any]] = deque()  # (arrival, scan)
-    visions: deque[tuple[float, float, PolarHistogram | None]] = deque()  # (arrival, stamp, h)
-    commands: deque[tuple[float, SteeringCommand]] = deque()  # (arrival, command)
-    n_scans = n_frames = 0
-    cycle_times: list[float] = []
-    vision_times: list[float] = []
-    rows: list[tuple[float, float, float, float, float]] = []
-    path_length = 0.0
-    wall_start = time.perf_counter()
-    manager.start(0.0, "simulation start")
-    step = 0
-    outcome: Outcome | None = None
-    t = 0.0
-    while outcome is None:
-        t = step * dt
-        while n_scans * scan_period <= t + 1e-9:
-            stamp = n_scans * scan_period
-            scans.append((stamp + p.laser_latency, lidar.scan(plant.pose, stamp, laser_rng)))
-            n_scans += 1
-        if vision is not None:
-            while n_frames * camera_period <= t + 1e-9:
-                stamp = n_frames * camera_period
-                began = time.perf_counter()
-                histogram = vision.histogram(plant.pose, stamp)
-                vision_times.append(time.perf_counter() - began)
-                visions.append((stamp + p.camera_latency, stamp, histogram))
-                n_frames += 1
-        while visions and visions[0][0] <= t + 1e-9:
-            _, stamp, histogram = visions.popleft()
+
+class ClosedLoop:
+    """One run's world, vehicle, sensors and navigation side, stepped in physics steps."""
+
+    def __init__(
+        self,
+        course: Course,
+        config: NavigatorConfig,
+        seed: int,
+        planner: str,
+        vision: VisionSource | None,
+        params: SimParams | None,
+        manager_params: ManagerParams | None,
+    ) -> None:
+        self.course = course
+        self.seed = seed
+        self.planner = planner
+        self.p = params if params is not None else SimParams()
+        self.vision = vision
+        self.laser_rng = np.random.default_rng(seed).spawn(1)[0]
+        self.lidar = SimulatedLms200(course, config.laser)
+        self.manager = NavigationManager(
+            config, planner, manager_params, expect_cameras=vision is not None
+        )
+        start = Pose2D(course.start.x, course.start.y, course.start.yaw)
+        self.plant = DiffDrivePlant(
+            config.vehicle, config.pid, config.odometry, start, self.p.plant
+        )
+        self.motor = MotorController(config.vehicle, config.pid, config.odometry, self.p.watchdog)
+        self.judge = Judge(course, config.vehicle)
+        self.scans: deque[tuple[float, LaserScan]] = deque()  # (arrival, scan)
+        self.visions: deque[tuple[float, float, PolarHistogram | None]] = deque()
+        self.commands: deque[tuple[float, SteeringCommand]] = deque()  # (arrival, command)
+        self.n_scans = self.n_frames = 0
+        self.cycle_times: list[float] = []
+        self.vision_times: list[float] = []
+        self.rows: list[tuple[float, float, float, float, float]] = []
+        self.path_length = 0.0
+
+    def _sense(self, t: float) -> None:
+        """Take the samples due by ``t``; queue them for delivery after their latency."""
+        p = self.p
+        while self.n_scans * self.lidar.period <= t + _EPS:
+            stamp = self.n_scans * self.lidar.period
+            scan = self.lidar.scan(self.plant.pose, stamp, self.laser_rng)
+            self.scans.append((stamp + p.laser_latency, scan))
+            self.n_scans += 1
+        if self.vision is None:
+            return
+        while self.n_frames / p.camera_rate <= t + _EPS:
+            stamp = self.n_frames / p.camera_rate
+            began = time.perf_counter()
+            histogram = self.vision.histogram(self.plant.pose, stamp)
+            self.vision_times.append(time.perf_counter() - began)
+            self.visions.append((stamp + p.camera_latency, stamp, histogram))
+            self.n_frames += 1
+
+    def _navigate(self, t: float) -> None:
+        """Deliver what has arrived by ``t``; each scan triggers one navigation cycle."""
+        manager = self.manager
+        while self.visions and self.visions[0][0] <= t + _EPS:
+            _, stamp, histogram = self.visions.popleft()
             manager.on_vision(stamp, histogram)
-        encoders = plant.encoders(t)
-        manager.on_encoders(encoders)
-        while scans and scans[0][0] <= t + 1e-9:
-            _, scan = scans.popleft()
+        while self.scans and self.scans[0][0] <= t + _EPS:
+            _, scan = self.scans.popleft()
             began = time.perf_counter()
             manager.on_scan(scan)
             cycle = manager.cycle(t)
-            cycle_times.append(time.perf_counter() - began)
-            commands.append((t + p.link_latency, cycle.command))
-        while commands and commands[0][0] <= t + 1e-9:
-            _, command = commands.popleft()
-            motor.command(command, t)
-        output = motor.step(t, encoders)
-        before = plant.pose
-        plant.step(dt, output.left_voltage, output.right_voltage)
-        step += 1
-        t = step * dt
-        path_length += math.hypot(plant.pose.x - before.x, plant.pose.y - before.y)
-        if step % p.trajectory_every == 0:
+            self.cycle_times.append(time.perf_counter() - began)
+            self.commands.append((t + self.p.link_latency, cycle.command))
+        while self.commands and self.commands[0][0] <= t + _EPS:
+            _, command = self.commands.popleft()
+            self.motor.command(command, t)
+
+    def run(self, progress: Callable[[float, float], None] | None = None) -> RunResult:
+        """Step until the judge ends the run."""
+        dt = 1.0 / self.p.physics_rate
+        wall_start = time.perf_counter()
+        self.manager.start(0.0, "simulation start")
+        step = 0
+        t = 0.0
+        outcome: Outcome | None = None
+        plant = self.plant
+        while outcome is None:
+            t = step * dt
+            self._sense(t)
+            encoders = plant.encoders(t)
+            self.manager.on_encoders(encoders)
+            self._navigate(t)
+            output = self.motor.step(t, encoders)
+            before = plant.pose
+            plant.step(dt, output.left_voltage, output.right_voltage)
+            step += 1
+            t = step * dt
             pose = plant.pose
-            rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
-        outcome = judge.step(t, plant.pose)
-        if progress is not None and step % 500 == 0:
-            progress(t, judge.progress_m)
-    pose = plant.pose
-    rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
-    wall = time.perf_counter() - wall_start
-    cycle_ms = np.array(cycle_times) * 1e3 if cycle_times else np.zeros(1)
-    summary: dict[str, Any] = {
-        "format": SUMMARY_FORMAT,
-        "course": course.name,
-        "seed": seed,
-        "planner": planner,
-        "outcome": str(outcome),
-        "progress_m": judge.progress_m,
-        "route_length_m": judge.route_length_m,
-        "sim_time_s": t,
-        "wall_time_s": wall,
-        "mean_speed_mps": path_length / t if t > 0 else 0.0,
-        "min_clearance_m": judge.min_clearance_m if math.isfinite(judge.min_clearance_m) else None,
-        "cycles": len(cycle_times),
-        "cycle_time_ms": {
-            "median": float(np.median(cycle_ms)),
-            "p99": float(np.percentile(cycle_ms, 99)),
-        },
-        "detail": judge.detail,
-        "cameras": vision is not None,
-        "path_length_m": path_length,
-        "real_time_factor": t / wall if wall > 0 else math.inf,
-    }
-    if vision_times:
-        frames_ms = np.array(vision_times) * 1e3
-        summary["vision_time_ms"] = {
-            "median": float(np.median(frames_ms)),
-            "p99": float(np.percentile(frames_ms, 99)),
+            self.path_length += math.hypot(pose.x - before.x, pose.y - before.y)
+            if step % self.p.trajectory_every == 0:
+                self.rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
+            outcome = self.judge.step(t, pose)
+            if progress is not None and step % 500 == 0:
+                progress(t, self.judge.progress_m)
+        pose = plant.pose
+        self.rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
+        summary = self._summary(outcome, t, time.perf_counter() - wall_start)
+        return RunResult(summary, np.array(self.rows), outcome, self.judge.detail)
+
+    def _summary(self, outcome: Outcome, sim_time: float, wall: float) -> dict[str, Any]:
+        """The run summary of ../shared/specs/run-summary.md, plus a few extra keys."""
+        judge = self.judge
+        clearance = judge.min_clearance_m
+        summary: dict[str, Any] = {
+            "format": SUMMARY_FORMAT,
+            "course": self.course.name,
+            "seed": self.seed,
+            "planner": self.planner,
+            "outcome": str(outcome),
+            "progress_m": judge.progress_m,
+            "route_length_m": judge.route_length_m,
+            "sim_time_s": sim_time,
+            "wall_time_s": wall,
+            "mean_speed_mps": self.path_length / sim_time if sim_time > 0 else 0.0,
+            # null only for a course whose obstacles never came within the judge's horizon
+            "min_clearance_m": clearance if math.isfinite(clearance) else None,
+            "cycles": len(self.cycle_times),
+            "cycle_time_ms": _median_p99_ms(self.cycle_times),
+            "detail": judge.detail,
+            "cameras": self.vision is not None,
+            "path_length_m": self.path_length,
+            "real_time_factor": sim_time / wall if wall > 0 else math.inf,
         }
-    return RunResult(summary, np.array(rows), outcome, judge.detail)
+        if self.vision_times:
+            summary["vision_time_ms"] = _median_p99_ms(self.vision_times)
+        return summary
+
+
+_EPS = 1e-9  # [s] events due "now" despite the rounding of step * dt
+
+
+def _median_p99_ms(seconds: list[float]) -> dict[str, float]:
+    ms = np.array(seconds) * 1e3 if seconds else np.zeros(1)
+    return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99))}
