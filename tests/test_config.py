@@ -69,3 +69,14 @@ def test_bad_config_names_file_line_and_key(tmp_path: Path, text: str, message: 
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="cannot read config"):
         load_config(tmp_path / "nope.yaml")
+
+
+def test_nested_override_keeps_the_rest_of_that_default(tmp_path: Path) -> None:
+    default = NavigatorConfig().cameras.left
+    path = tmp_path / "robot.yaml"
+    path.write_text("cameras:\n  left:\n    mount:\n      yaw_deg: 25.0\n")
+    left = load_config(path).cameras.left
+    assert left.mount.yaw_deg == 25.0
+    assert left.camera_id == default.camera_id
+    assert left.mount.y == default.mount.y
+    assert load_config(path).cameras.right == NavigatorConfig().cameras.right

@@ -135,138 +135,6 @@ class OdometryParams:
     track: float = 0.80
 
 
-@dataclass(frozen=True, slots=True)
-class NavigatorConfig:
-    """Every parameter of the stack, one section per concern."""
-
-    vehicle: VehicleParams = field(default_factory=VehicleParams)
-    laser: LaserMount = field(default_factory=LaserMount)
-    vfh: VfhParams = field(default_factory=VfhParams)
-    passability: PassabilityParams = field(default_factory=PassabilityParams)
-    steering: SteeringParams = field(default_factory=SteeringParams)
-    pid: PidParams = field(default_factory=PidParams)
-    odometry: OdometryParams = field(default_factory=OdometryParams)
-
-
-# --- loading ---------------------------------------------------------------------------
-
-
-def load_config(path: Path) -> NavigatorConfig:
-    """Read a YAML file of overrides onto the defaults.
-
-    Raises:
-        ConfigError: the file is missing, is not YAML, names an unknown key, or gives a
-            value of the wrong type; the message names the file and the line.
-    """
-    import yaml  # noqa: PLC0415 -- kept out of the pure core's import graph (module docstring)
-
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        msg = f"{path}: cannot read config: {error.strerror or error}"
-        raise ConfigError(msg) from error
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as error:
-        msg = f"{path}: not valid YAML: {error}"
-        raise ConfigError(msg) from error
-    if node is None:
-        return NavigatorConfig()
-    return _build_from_node(NavigatorConfig, node, path, "")
-
-
-def _build_from_node(cls: type[T], node: yaml.Node, path: Path, prefix: str) -> T:
-    import yaml  # noqa: PLC0415 -- see load_config
-
-    line = node.start_mark.line + 1
-    section = prefix.rstrip(".") or "top level"
-    if not isinstance(node, yaml.MappingNode):
-        msg = f"{path}:{line}: {section} must be a mapping of keys to values"
-        raise ConfigError(msg)
-    hints = typing.get_type_hints(cls)
-    known = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    values: dict[str, Any] = {}
-    constructor = yaml.SafeLoader("")
-    for key_node, value_node in node.value:
-        key = str(key_node.value)
-        key_line = key_node.start_mark.line + 1
-        if key not in known:
-            nearest = difflib.get_close_matches(key, list(known), n=1)
-            hint = f" (did you mean '{nearest[0]}'?)" if nearest else ""
-            msg = f"{path}:{key_line}: unknown key '{prefix}{key}' in {section}{hint}"
-            raise ConfigError(msg)
-        if key in values:
-            msg = f"{path}:{key_line}: key '{prefix}{key}' given twice"
-            raise ConfigError(msg)
-        wanted = hints[key]
-        if dataclasses.is_dataclass(wanted):
-            values[key] = _build_from_node(wanted, value_node, path, f"{prefix}{key}.")  # type: ignore[arg-type]
-            continue
-        raw = constructor.construct_object(value_node, deep=True)
-        values[key] = _coerce(raw, wanted, f"{path}:{key_line}: '{prefix}{key}'")
-    return cls(**values)
-
-
-def _coerce_float(raw: object, where: str) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, int | float):
-        msg = f"{where} must be a number, got {raw!r}"
-        raise ConfigError(msg)
-    if not math.isfinite(raw):
-        msg = f"{where} must be finite, got {raw!r}"
-        raise ConfigError(msg)
-    return float(raw)
-
-
-def _coerce_int(raw: object, where: str) -> int:
-    if isinstance(raw, bool) or not isinstance(raw, int):
-        msg = f"{where} must be a whole number, got {raw!r}"
-        raise ConfigError(msg)
-    return raw
-
-
-def _coerce_bool(raw: object, where: str) -> bool:
-    if not isinstance(raw, bool):
-        msg = f"{where} must be true or false, got {raw!r}"
-        raise ConfigError(msg)
-    return raw
-
-
-def _coerce_str(raw: object, where: str) -> str:
-    if not isinstance(raw, str):
-        msg = f"{where} must be a string, got {raw!r}"
-        raise ConfigError(msg)
-    return raw
-
-
-_SCALARS: dict[object, Callable[[object, str], object]] = {
-    float: _coerce_float,
-    int: _coerce_int,
-    bool: _coerce_bool,
-    str: _coerce_str,
-}
-
-
-def _coerce(raw: object, wanted: object, where: str) -> object:
-    origin = typing.get_origin(wanted)
-    if origin is types.UnionType or origin is typing.Union:
-        options = typing.get_args(wanted)
-        if raw is None and type(None) in options:
-            return None
-        wanted = next(o for o in options if o is not type(None))
-        origin = typing.get_origin(wanted)
-    scalar = _SCALARS.get(wanted)
-    if scalar is not None:
-        return scalar(raw, where)
-    if origin is tuple:
-        if not isinstance(raw, list):
-            msg = f"{where} must be a list, got {raw!r}"
-            raise ConfigError(msg)
-        item_type = typing.get_args(wanted)[0]
-        return tuple(_coerce(item, item_type, f"{where}[{i}]") for i, item in enumerate(raw))
-    msg = f"{where}: unsupported parameter type {wanted!r}"
-    raise ConfigError(msg)
-
-
 # --- cameras, vision and the evidence grid (paper, sections 3.1 and 3.4) -----------------
 # Not yet fields of NavigatorConfig: the integration adds `cameras: CameraRigParams`,
 # `vision: VisionParams` and `grid: GridParams`.
@@ -401,3 +269,143 @@ class VisionParams:
     orange_min_value: int = 90
     # despeckling: 8-connected blobs of evidence with less marked ground area are removed
     min_blob_area: float = 0.004  # [m^2], e.g. a 6 x 6 cm glare spot
+
+
+@dataclass(frozen=True, slots=True)
+class NavigatorConfig:
+    """Every parameter of the stack, one section per concern."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    laser: LaserMount = field(default_factory=LaserMount)
+    vfh: VfhParams = field(default_factory=VfhParams)
+    passability: PassabilityParams = field(default_factory=PassabilityParams)
+    steering: SteeringParams = field(default_factory=SteeringParams)
+    pid: PidParams = field(default_factory=PidParams)
+    odometry: OdometryParams = field(default_factory=OdometryParams)
+    cameras: CameraRigParams = field(default_factory=CameraRigParams)
+    grid: GridParams = field(default_factory=GridParams)
+    vision: VisionParams = field(default_factory=VisionParams)
+
+
+# --- loading ---------------------------------------------------------------------------
+
+
+def load_config(path: Path) -> NavigatorConfig:
+    """Read a YAML file of overrides onto the defaults.
+
+    Raises:
+        ConfigError: the file is missing, is not YAML, names an unknown key, or gives a
+            value of the wrong type; the message names the file and the line.
+    """
+    import yaml  # noqa: PLC0415 -- kept out of the pure core's import graph (module docstring)
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        msg = f"{path}: cannot read config: {error.strerror or error}"
+        raise ConfigError(msg) from error
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as error:
+        msg = f"{path}: not valid YAML: {error}"
+        raise ConfigError(msg) from error
+    if node is None:
+        return NavigatorConfig()
+    return _build_from_node(NavigatorConfig(), node, path, "")
+
+
+def _build_from_node(default: T, node: yaml.Node, path: Path, prefix: str) -> T:
+    """``default`` with the entries of the mapping ``node`` replaced (recursively)."""
+    import yaml  # noqa: PLC0415 -- see load_config
+
+    line = node.start_mark.line + 1
+    section = prefix.rstrip(".") or "top level"
+    if not isinstance(node, yaml.MappingNode):
+        msg = f"{path}:{line}: {section} must be a mapping of keys to values"
+        raise ConfigError(msg)
+    hints = typing.get_type_hints(type(default))
+    known = [f.name for f in dataclasses.fields(default)]  # type: ignore[arg-type]
+    values: dict[str, Any] = {}
+    constructor = yaml.SafeLoader("")
+    for key_node, value_node in node.value:
+        key = str(key_node.value)
+        key_line = key_node.start_mark.line + 1
+        if key not in known:
+            nearest = difflib.get_close_matches(key, known, n=1)
+            hint = f" (did you mean '{nearest[0]}'?)" if nearest else ""
+            msg = f"{path}:{key_line}: unknown key '{prefix}{key}' in {section}{hint}"
+            raise ConfigError(msg)
+        if key in values:
+            msg = f"{path}:{key_line}: key '{prefix}{key}' given twice"
+            raise ConfigError(msg)
+        current = getattr(default, key)
+        if dataclasses.is_dataclass(current):
+            values[key] = _build_from_node(current, value_node, path, f"{prefix}{key}.")
+            continue
+        raw = constructor.construct_object(value_node, deep=True)
+        values[key] = _coerce(raw, hints[key], f"{path}:{key_line}: '{prefix}{key}'")
+    try:
+        return dataclasses.replace(default, **values)  # type: ignore[type-var]
+    except ValueError as error:  # a parameter set's own check (__post_init__)
+        msg = f"{path}:{line}: {section}: {error}"
+        raise ConfigError(msg) from error
+
+
+def _coerce_float(raw: object, where: str) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, int | float):
+        msg = f"{where} must be a number, got {raw!r}"
+        raise ConfigError(msg)
+    if not math.isfinite(raw):
+        msg = f"{where} must be finite, got {raw!r}"
+        raise ConfigError(msg)
+    return float(raw)
+
+
+def _coerce_int(raw: object, where: str) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int):
+        msg = f"{where} must be a whole number, got {raw!r}"
+        raise ConfigError(msg)
+    return raw
+
+
+def _coerce_bool(raw: object, where: str) -> bool:
+    if not isinstance(raw, bool):
+        msg = f"{where} must be true or false, got {raw!r}"
+        raise ConfigError(msg)
+    return raw
+
+
+def _coerce_str(raw: object, where: str) -> str:
+    if not isinstance(raw, str):
+        msg = f"{where} must be a string, got {raw!r}"
+        raise ConfigError(msg)
+    return raw
+
+
+_SCALARS: dict[object, Callable[[object, str], object]] = {
+    float: _coerce_float,
+    int: _coerce_int,
+    bool: _coerce_bool,
+    str: _coerce_str,
+}
+
+
+def _coerce(raw: object, wanted: object, where: str) -> object:
+    origin = typing.get_origin(wanted)
+    if origin is types.UnionType or origin is typing.Union:
+        options = typing.get_args(wanted)
+        if raw is None and type(None) in options:
+            return None
+        wanted = next(o for o in options if o is not type(None))
+        origin = typing.get_origin(wanted)
+    scalar = _SCALARS.get(wanted)
+    if scalar is not None:
+        return scalar(raw, where)
+    if origin is tuple:
+        if not isinstance(raw, list):
+            msg = f"{where} must be a list, got {raw!r}"
+            raise ConfigError(msg)
+        item_type = typing.get_args(wanted)[0]
+        return tuple(_coerce(item, item_type, f"{where}[{i}]") for i, item in enumerate(raw))
+    msg = f"{where}: unsupported parameter type {wanted!r}"
+    raise ConfigError(msg)

@@ -15,7 +15,11 @@ from hypothesis.extra.numpy import arrays
 from navigator.config import CameraRigParams, GridParams, VisionParams
 from navigator.geometry.camera import PinholeCamera, load_camera_info, rig_from_params
 from navigator.geometry.frames import RigidTransform
-from navigator.geometry.grid import base_from_grid_pixel, grid_from_params
+from navigator.geometry.grid import (
+    base_from_grid_pixel,
+    grid_from_params,
+    grid_pixel_from_image_homography,
+)
 from navigator.geometry.render import Barrel, GlareSpot, GroundScene, PaintedLine, render_frame
 from navigator.perception.vision import (
     CameraStatus,
@@ -311,9 +315,13 @@ def test_warp_maps_follow_the_homography_of_an_ideal_camera(pipeline: VisionPipe
     camera = CAMERAS[0].downsampled(PARAMS.downsample)
     warp = pipeline.warps["left"]
     assert warp is not None
+    # the image-to-grid homography is the inverse of grid pixel -> ground -> image
     image_from_fine = camera.image_from_ground_homography() @ base_from_grid_pixel(
         GEOMETRY, PARAMS.subcells
     )
+    fine_from_image = grid_pixel_from_image_homography(camera, GEOMETRY, PARAMS.subcells)
+    product = fine_from_image @ image_from_fine
+    np.testing.assert_allclose(product / product[2, 2], np.eye(3), atol=1e-9)
     rng = np.random.default_rng(3)
     rows = rng.integers(0, warp.footprint.shape[0], 200)
     cols = rng.integers(0, warp.footprint.shape[1], 200)

@@ -15,6 +15,7 @@ given; the scan is the same scene's barrel seen by the laser.
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import math
 import time
@@ -131,6 +132,7 @@ def run_perception_bench(
     *,
     real_frames_dir: Path | None = None,
     seed: int = 0,
+    vision: VisionParams | None = None,
 ) -> dict[str, Any]:
     """Time the perception cycle; return the numbers (milliseconds), print nothing.
 
@@ -139,6 +141,7 @@ def run_perception_bench(
         threads: the pipeline's thread-pool size to compare with one thread (>= 1).
         real_frames_dir: use real frames from this folder instead of rendered ones.
         seed: the seed of the rendered frames' noise.
+        vision: the vision parameters to time (their ``threads`` is overridden); defaults.
 
     Returns:
         ``{"config": {...}, "stages": {stage: {median_ms, p99_ms, mean_ms}},
@@ -154,6 +157,7 @@ def run_perception_bench(
         msg = f"repeats and threads must be >= 1, got {repeats}, {threads}"
         raise ValueError(msg)
     rig, grid_params, vfh = CameraRigParams(), GridParams(), VfhParams()
+    base = vision or VisionParams()
     mount = LaserMount()
     frames = bench_frames(rig, seed, real_frames_dir)
     scan = bench_scan(mount)
@@ -171,9 +175,8 @@ def run_perception_bench(
         evidence_cells = 0
         grid_shape = (0, 0)
         for pool in sorted({1, threads}):
-            with VisionPipeline.from_config(
-                rig, grid_params, VisionParams(threads=pool)
-            ) as pipeline:
+            params = dataclasses.replace(base, threads=pool)
+            with VisionPipeline.from_config(rig, grid_params, params) as pipeline:
                 grid_shape = pipeline.geometry.shape
                 table = grid_sector_table(pipeline.geometry, layout, mount, vfh)
 
@@ -205,6 +208,8 @@ def run_perception_bench(
             "beams": int(scan.ranges.size),
             "grid_cells": list(grid_shape),
             "opencv_threads": 1,
+            "subcells": base.subcells,
+            "downsample": base.downsample,
         },
         "stages": stages,
         "cycle": results,

@@ -6,18 +6,19 @@ import json
 import math
 import platform
 import time
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from navigator.config import NavigatorConfig, load_config
-from navigator.pipeline import ScanPipeline
+from navigator.pipeline import FusedPipeline, ScanPipeline, VisionOutput
 from navigator.planning.base import PlanResult
 from navigator.record.scan_files import iter_carmen_scans, load_scan
 from navigator.sim import SimulatedLms200, builtin_course
-from navigator.types import LaserScan, Pose2D
+from navigator.types import CameraFrame, LaserScan, Pose2D
 
 # Where a developer's clone finds the real recorded data (ARCHITECTURE: ../shared/data).
 DEFAULT_REAL_SCANS = Path("../shared/data/laser/csail-robotlaser1/csail.log")
@@ -68,35 +69,97 @@ def describe_decision(result: PlanResult) -> str:
     )
 
 
+def read_frames(images: Sequence[Path], camera_ids: Sequence[str]) -> list[CameraFrame]:
+    """Colour images from files, one per enabled camera in rig order."""
+    import cv2  # noqa: PLC0415 -- image files only here
+
+    if len(images) > len(camera_ids):
+        msg = (
+            f"{len(images)} --image files for {len(camera_ids)} enabled camera(s) "
+            f"({', '.join(camera_ids)})"
+        )
+        raise InputError(msg)
+    frames = []
+    for path, camera_id in zip(images, camera_ids, strict=False):
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            msg = f"{path}: cannot read an image from this file"
+            raise InputError(msg)
+        frames.append(CameraFrame(0.0, camera_id, np.asarray(image, dtype=np.uint8)))
+    return frames
+
+
+def camera_config(
+    config: NavigatorConfig, path: Path | None
+) -> tuple[NavigatorConfig, Path | None]:
+    """``config`` with the cameras, grid and vision sections of the file at ``path``."""
+    if path is None:
+        return config, None
+    cameras = load_config(path)
+    return replace(
+        config, cameras=cameras.cameras, grid=cameras.grid, vision=cameras.vision
+    ), path.parent
+
+
+def vision_to_json(vision: VisionOutput) -> dict[str, Any]:
+    """What the cameras contributed, for ``decide --json``."""
+    return {
+        "usable": vision.result.usable,
+        "cameras": [
+            {"id": r.camera_id, "status": str(r.status), "marked_fraction": r.marked_fraction}
+            for r in vision.result.cameras
+        ],
+        "pod": vision.histogram.histogram.values.tolist(),
+        "seen_fraction": vision.histogram.seen_fraction.tolist(),
+    }
+
+
 def decide(
     scan_path: Path,
     *,
     carmen_line: int | None = None,
+    images: Sequence[Path] = (),
+    camera_config_path: Path | None = None,
     as_json: bool = False,
     plot: Path | None = None,
     planner: str = "alleyway",
     config_path: Path | None = None,
 ) -> int:
-    """``navigator decide``: one scan -> one steering decision."""
+    """``navigator decide``: one scan (and optionally camera frames) -> one decision."""
     if carmen_line is not None and carmen_line < 0:
         msg = f"--carmen-line must be >= 0, got {carmen_line}"
         raise InputError(msg)
-    config = load_config_file(config_path)
+    config, base_dir = camera_config(load_config_file(config_path), camera_config_path)
     scan = load_scan(scan_path, carmen_line)
-    pipeline = ScanPipeline(config, planner)
-    decision = pipeline.decide(scan)
+    vision_output: VisionOutput | None = None
+    if images:
+        pipeline = FusedPipeline(config, planner, base_dir)
+        frames = read_frames(images, pipeline.vision.camera_ids)
+        fused = pipeline.decide(scan, frames)
+        laser, result, vision_output = fused.laser, fused.result, fused.vision
+    else:
+        decision = ScanPipeline(config, planner).decide(scan)
+        laser, result = decision.laser, decision.result
     if as_json:
-        print(json.dumps(decision_to_json(decision.result)))
+        report = decision_to_json(result)
+        if vision_output is not None:
+            report["vision"] = vision_to_json(vision_output)
+        print(json.dumps(report))
     else:
         print(
             f"scan: {scan_path} ({scan.ranges.size} beams, "
             f"{math.degrees(scan.angle_min):+.1f}..{math.degrees(scan.angle_max):+.1f} deg)"
         )
-        print(f"decision: {describe_decision(decision.result)}")
+        if vision_output is not None:
+            statuses = ", ".join(f"{r.camera_id} {r.status}" for r in vision_output.result.cameras)
+            usable = "" if vision_output.result.usable else " -- no usable evidence: laser only"
+            print(f"cameras: {statuses}{usable}")
+        print(f"decision: {describe_decision(result)}")
     if plot is not None:
         from navigator.viz.figures import save_decision  # noqa: PLC0415 -- matplotlib only when plotting
 
-        save_decision(plot, scan, decision.laser, None, decision.result, config.vfh.look_ahead)
+        vision_histogram = None if vision_output is None else vision_output.histogram.histogram
+        save_decision(plot, scan, laser, vision_histogram, result, config.vfh.look_ahead)
         if not as_json:
             print(f"plot: {plot}")
     return 0

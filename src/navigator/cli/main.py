@@ -15,6 +15,9 @@ from pathlib import Path
 from navigator import __version__
 from navigator.cli import commands, sim_commands
 from navigator.config import ConfigError
+from navigator.geometry.camera import CalibrationError
+from navigator.geometry.grid import GridConfigError
+from navigator.perception.vision import FrameError
 from navigator.record.scan_files import ScanFileError
 from navigator.registry import RegistryError
 from navigator.sim.course import CourseError
@@ -28,6 +31,9 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
     ScanFileError,
     RegistryError,
     CourseError,
+    CalibrationError,
+    GridConfigError,
+    FrameError,
     commands.InputError,
 )
 
@@ -67,6 +73,18 @@ def _add_core_commands(
     decide = sub.add_parser("decide", help="one steering decision from one laser scan")
     decide.add_argument("--scan", type=Path, required=True, help="JSON LaserScan or CARMEN log")
     decide.add_argument("--carmen-line", type=int, help="which scan of a CARMEN log (0-based)")
+    decide.add_argument(
+        "--image",
+        type=Path,
+        action="append",
+        default=[],
+        help="a colour image, one per enabled camera in rig order (repeat the option)",
+    )
+    decide.add_argument(
+        "--camera-config",
+        type=Path,
+        help="YAML file whose cameras/grid/vision sections describe the camera rig",
+    )
     decide.add_argument("--json", action="store_true", help="print the decision as JSON")
     decide.add_argument("--plot", type=Path, help="write figures 3, 6 and 7 of it to this PNG")
     decide.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
@@ -75,6 +93,8 @@ def _add_core_commands(
         run=lambda a: commands.decide(
             a.scan,
             carmen_line=a.carmen_line,
+            images=a.image,
+            camera_config_path=a.camera_config,
             as_json=a.json,
             plot=a.plot,
             planner=a.planner,

@@ -19,6 +19,7 @@ from navigator.geometry.grid import (
     base_from_grid_pixel,
     grid_from_params,
     grid_pixel_from_base,
+    grid_pixel_from_image_homography,
 )
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "camera_from_params",
     "grid_from_params",
     "grid_pixel_from_base",
+    "grid_pixel_from_image_homography",
     "load_camera_info",
     "rig_from_params",
     "rotation_from_rpy",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from navigator.config import GridParams
+from navigator.geometry.camera import PinholeCamera
 from navigator.types import FloatArray, GridGeometry
 
 _EXTENT_TOLERANCE = 1e-6  # [cells] how far from whole cells an extent may round
@@ -74,3 +75,17 @@ def base_from_grid_pixel(geometry: GridGeometry, subcells: int = 1) -> FloatArra
 def grid_pixel_from_base(geometry: GridGeometry, subcells: int = 1) -> FloatArray:
     """The inverse of :func:`base_from_grid_pixel`: ground ``(x, y, 1)`` to ``(col, row, 1)``."""
     return np.asarray(np.linalg.inv(base_from_grid_pixel(geometry, subcells)), dtype=np.float64)
+
+
+def grid_pixel_from_image_homography(
+    camera: PinholeCamera, geometry: GridGeometry, subcells: int = 1
+) -> FloatArray:
+    """The 3x3 image-to-grid homography: ideal pixel ``(u, v, 1)`` to ``(col, row, 1)``.
+
+    For an undistorted camera, ``cv2.warpPerspective(mask, H, (cols, rows))`` with this H
+    draws a mask straight into grid (sub-)cells. The vision pipeline remaps through
+    precomputed maps instead, which also carry lens distortion and never map ground behind
+    the camera into the image (a homography does: it cannot tell w < 0 from w > 0).
+    """
+    h = grid_pixel_from_base(geometry, subcells) @ camera.ground_from_image_homography()
+    return np.asarray(h / h[2, 2] if abs(h[2, 2]) > 1e-12 else h, dtype=np.float64)

@@ -6,8 +6,9 @@ releases the GIL inside its calls):
 1. **segment** the BGR frame into a mask of "line or obstacle" (:func:`segment`). The frame
    is first area-averaged down by ``VisionParams.downsample`` and converted to HSV. A model of
    the grass is estimated from the frame itself: the pixels inside a broad green prior are
-   the candidates, and the median and robust spread (IQR / 1.349) of their hue, saturation,
-   value and whiteness W = V - S define what grass looks like *in this frame*. A pixel is
+   the candidates, and the medians and robust spreads (IQR / 1.349) of their hue, value,
+   whiteness W = V - S and local white contrast define what grass looks like *in this
+   frame*. A pixel is
    marked when it is
 
    - of a hue far from the grass hue (beyond ``grass_hue_sigmas`` spreads plus a margin),
@@ -34,7 +35,7 @@ releases the GIL inside its calls):
 Then, for the composite of all cameras:
 
 3. **composite**: per sub-cell maximum over the cameras (overlaps count once).
-4. **decimate** to the 6 cm cells by area averaging: a cell's evidence is exactly the fraction
+4. **decimate** to the 6 cm cells by exact block sums: a cell's evidence is the fraction
    of its sub-cells marked, i.e. of its ground area seen as line or obstacle. The coverage of
    the cameras that delivered usable frames is decimated the same way; cells with at least
    ``GridParams.min_coverage`` coverage are *seen*, the rest UNKNOWN.
@@ -48,7 +49,6 @@ Then, for the composite of all cameras:
 from __future__ import annotations
 
 import enum
-import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -75,7 +75,7 @@ from navigator.types import (
 
 Int16Array = npt.NDArray[np.int16]
 
-_MAX_SUBCELLS = 8  # subcells**2 distinct levels must survive 8-bit area averaging
+_MAX_SUBCELLS = 15  # a block's sum, 255 x subcells**2, must fit 16 bits
 _OUTSIDE = -16.0  # a remap coordinate outside every image: nothing is sampled there
 
 
@@ -192,6 +192,9 @@ def check_params(params: VisionParams) -> None:
     if params.white_local_window < 3:
         msg = f"vision.white_local_window must be >= 3 pixels, got {params.white_local_window}"
         raise ValueError(msg)
+    if params.white_local_smooth < 1:
+        msg = f"vision.white_local_smooth must be >= 1 pixel, got {params.white_local_smooth}"
+        raise ValueError(msg)
     if params.sample_step < 1:
         msg = f"vision.sample_step must be >= 1, got {params.sample_step}"
         raise ValueError(msg)
@@ -230,7 +233,9 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
     Raises:
         FrameError: the image is not uint8 BGR (h, w, 3) with h and w divisible by
             ``params.downsample``.
+        ValueError: unusable parameters (see :func:`check_params`).
     """
+    check_params(params)
     factor = params.downsample
     if not isinstance(image, np.ndarray) or image.ndim != 3:
         shape = getattr(image, "shape", None)
@@ -555,25 +560,29 @@ def warp_to_ground(mask: UInt8Array, warp: GroundWarp) -> UInt8Array:
     )
 
 
-@functools.lru_cache(maxsize=_MAX_SUBCELLS)
-def _fraction_lut(subcells: int) -> Float32Array:
-    """Exact sub-cell fractions k / s^2 from 8-bit area averages ``round(255 k / s^2)``."""
-    levels = subcells * subcells
-    lut = (np.rint(np.arange(256) * levels / 255.0) / levels).astype(np.float32)
-    lut.setflags(write=False)
-    return lut
-
-
 def decimate(fine: UInt8Array, geometry: GridGeometry, subcells: int) -> Float32Array:
-    """Area-average a 0/255 sub-cell image to the cells: the fraction of each cell marked."""
+    """Area-average a 0/255 sub-cell image to the cells: the fraction of each cell marked.
+
+    Each cell's ``subcells x subcells`` block is summed exactly (a box filter anchored at
+    the block's corner, in 16 bits, read at every ``subcells``-th pixel) and divided by its
+    full value, so a cell of ``k`` marked sub-cells holds ``k / subcells**2``.
+    """
     expected = (geometry.rows * subcells, geometry.cols * subcells)
     if fine.shape != expected:
         msg = f"sub-cell image has shape {fine.shape}, expected {expected}"
         raise ValueError(msg)
     if subcells == 1:
-        return (fine > 0).astype(np.float32)
-    coarse = _u8(cv2.resize(fine, (geometry.cols, geometry.rows), interpolation=cv2.INTER_AREA))
-    return np.take(_fraction_lut(subcells), coarse)
+        return np.asarray(fine, dtype=np.float32) * np.float32(1.0 / 255.0)
+    sums = cv2.boxFilter(
+        fine,
+        cv2.CV_16U,
+        (subcells, subcells),
+        anchor=(0, 0),
+        normalize=False,
+        borderType=cv2.BORDER_CONSTANT,
+    )
+    full = np.float32(1.0 / (255.0 * subcells * subcells))
+    return np.asarray(sums[::subcells, ::subcells], dtype=np.float32) * full
 
 
 def despeckle(evidence: Float32Array, cell_size: float, min_blob_area: float) -> Float32Array:

@@ -1,55 +1,60 @@
 """The simulated cameras: a course rendered as the BGR frames the rig's cameras see.
 
 Each frame is a real perspective image through the camera model of
-:mod:`navigator.geometry.camera` (intrinsics, lens distortion, ``camera2base``), of the
-scene the vision stack is built for (paper, section 3.1): mown grass, white painted lines
-3 in wide and white potholes on it, orange barrels with white stripes, boxes and walls,
-sky above the horizon, and the distractors a field adds: the vehicle's own shadow and
-small spots of sun glare.
+:mod:`navigator.geometry.camera` (intrinsics, lens distortion, ``camera2base``) of the
+scene the vision stack is built for (paper, section 3.1): mown grass, white lines 3 in wide
+and white potholes painted on it, orange barrels with white stripes, boxes and walls, sky
+above the horizon, and the distractors a field adds: the vehicle's own shadow and small
+spots of sun glare.
 
-What is drawn, in this order:
+A frame is drawn in these steps, all at ``1 / draw_downsample`` of the camera's resolution
+(half by default: 320 x 240) through ``camera.downsampled(draw_downsample)``, then
+upsampled bilinearly to the camera's size. The ground texture is magnified there anyway (a
+2 cm texel spans 2-5 pixels in the lower 80 % of a default frame), the upsampling softens
+edges as a real lens and sensor do, and the vision pipeline area-averages every frame to
+half resolution before it segments it (:mod:`navigator.perception.vision`).
 
-1. **Ground.** A top-down texture of the course, fixed in the world: grass whose brightness
-   and hue (lush to dry) vary at several scales, plus a per-texel "blade" noise; the lines
-   and potholes painted into it (anti-aliased, exact width); the cast shadows of the
-   static obstacles for the sun of :class:`RenderParams`. It is rendered lazily in square
-   tiles (``tile_texels`` at ``texture_resolution``, 6.4 m by default) from a hash of the
-   world position and the seed, so tiles join without seams and any tile can be rebuilt
-   bit for bit; a bounded LRU cache keeps the recent ones (a 300 m course never needs the
-   whole texture). Per frame the tiles under the camera's footprint form a window, and
-   one ``cv2.warpPerspective`` samples it through ``H_image<-window``, the composition of
-   the fixed ``H_image<-base`` of the camera model, the pose's ``H_base<-world`` and the
-   window's texel grid: one 3x3 per frame. A camera with lens distortion uses
-   ``cv2.remap`` over the precomputed ground point of every pixel instead (the homography
-   describes the ideal image only).
+1. **Ground.** A top-down texture of the course, fixed in the world (class
+   :class:`GroundTexture`): grass whose brightness varies at several scales (value noise
+   from a hash of the world lattice and the seed) plus a per-texel "blade" noise, and whose
+   hue drifts from lush to dry in large patches; the lines and potholes painted into it
+   (anti-aliased, exact width, grass showing through); the cast shadows of the static
+   obstacles for the sun. It is rendered lazily in square tiles (6.4 m by default) that join
+   without seams and are rebuilt bit for bit when needed again; a bounded LRU cache keeps the
+   recent ones, so a 300 m course never needs its whole texture. Per frame the tiles under
+   the camera's footprint form a window, and one ``cv2.warpPerspective`` samples it
+   through ``H_window<-image``: the fixed ``H_base<-image`` of the camera model composed
+   with the pose's ``H_world<-base`` and the window's texel grid, one 3x3 per frame. A
+   camera with lens distortion uses ``cv2.remap`` over the precomputed ground point of
+   every pixel instead (the homography describes the ideal image only).
 2. **Sky and haze.** Pixels whose ray misses the ground, or meets it beyond ``max_range``,
    show a precomputed sky gradient (by the ray's elevation) or haze; the ground fades into
    the haze from ``fog_start`` of ``max_range`` on. The default cameras, pitched 40 deg
-   down, see no sky at all.
+   down, see no sky.
 3. **The vehicle's shadow**: polygons fixed in ``base_link`` (so fixed in the image),
-   darkened multiplicatively (bluer than the grass, as skylight-lit shade is).
-4. **Sensor noise**: Gaussian, drawn once into a bank and applied at a random offset.
-5. **Glare**: a few small bright discs on the ground, their number Poisson, their places
-   and sizes drawn per frame. Their ground area stays below the vision's
-   ``min_blob_area`` (0.004 m^2) so that despeckling removes them (paper, section 3.4).
-6. **Solids** (barrels, the leader, boxes, walls cut into short pieces) in painter's order,
-   far to near: each a convex prism whose faces turned towards the camera are projected
-   through ``PinholeCamera.pixel_from_base`` (clipped at a near plane 0.1 m in front of
-   the lens) and filled; faces are Lambert-shaded for the sun (``ambient`` + diffuse), the
-   quantised shading levels letting one ``cv2.fillPoly`` draw all faces of a colour.
+   darkened per channel (bluer than lit grass, as shade lit by the sky is).
+4. **Glare**: small bright discs on the ground, their number Poisson, their places and
+   sizes drawn per frame, at least 0.5 m apart. A spot covers whole pixels, so its radius
+   is capped by the local pixel footprint: the ground it can mark stays within
+   ``glare_max_area``, below the vision's ``min_blob_area``, so that despeckling removes
+   the spots (paper, section 3.4: "spurious bright pixels due to noise or glare").
+5. **Solids** (barrels, the leader, boxes, walls cut into pieces of ``wall_piece_length``)
+   in painter's order, far to near by the distance from the camera to their footprints:
+   each a convex prism whose faces turned towards the camera are projected, clipped at a
+   near plane 0.1 m in front of the lens, and filled. Faces are Lambert-shaded for the sun
+   (``ambient`` plus diffuse); a barrel is a ``barrel_sides``-gon whose shading levels are
+   quantised, so that one ``cv2.fillPoly`` fills all its faces of one colour.
+6. **Sensor noise**: Gaussian, drawn once into a bank and added at a random offset.
 
-Steps 1-4 run at ``1 / draw_downsample`` of the resolution (half by default) and are
-upsampled bilinearly; the ground texture is magnified there anyway (a texel of 2 cm
-spans 2-5 pixels below the middle of the image), and the vision pipeline area-averages
-frames to half resolution before it segments them. Glare and solids are drawn at full
-resolution, so their edges are sharp.
+A frame is a function of (course, camera, params, seed, pose, time, and the generator that
+draws the glare): with ``rng=None`` that generator is seeded from the seed, the camera and
+the time, so the same seed, pose and time give the identical image whatever was rendered
+before (the texture window depends on the pose only, the tiles on their index only).
 
-A frame is a pure function of (course, camera, params, seed, pose, time, the glare
-generator's state): with ``rng=None`` the glare generator is seeded from the seed and the
-time, so the same seed, pose and time give the identical image, whatever was rendered
-before. Simplifications: the vehicle's shadow does not fall on solids and is fixed to the
-vehicle (it does not turn with the sun); solids cast no shadow on one another; the ground
-texture is not mip-mapped (far grass, beyond ~10 m, aliases); the leader casts no shadow.
+Simplifications: the vehicle's shadow is fixed to the vehicle (it does not turn with the
+sun) and does not fall on solids; solids cast no shadows on one another and the leader none
+at all; the texture is not mip-mapped, so grass beyond ~10 m aliases (only cameras that see
+the horizon show it); the ground is flat.
 """
 
 from __future__ import annotations
@@ -60,9 +65,10 @@ import statistics
 import time
 import zlib
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from hashlib import sha256
+from typing import cast
 
 import cv2
 import numpy as np
@@ -71,11 +77,17 @@ import numpy.typing as npt
 from navigator.geometry.camera import PinholeCamera
 from navigator.sim.course import Barrel, Box, Course
 from navigator.sim.shapes import LeaderTrack
-from navigator.types import CameraFrame, FloatArray, IntArray, Pose2D, UInt8Array
+from navigator.types import (
+    CameraFrame,
+    Float32Array,
+    FloatArray,
+    IntArray,
+    Pose2D,
+    UInt8Array,
+)
 
 Bgr = tuple[int, int, int]
 Polygon = tuple[tuple[float, float], ...]
-Float32Array = npt.NDArray[np.float32]
 Int32Array = npt.NDArray[np.int32]
 
 _MIN_DEPTH = 1e-6  # [m] as navigator.geometry.camera: nothing nearer the image plane projects
@@ -83,6 +95,7 @@ _NEAR = 0.1  # [m] near plane, in front of the lens: closer geometry is clipped 
 _SHIFT = 3  # sub-pixel bits of the polygon coordinates given to OpenCV
 _ONE = float(1 << _SHIFT)
 _MAX_PIXEL = 1.0e6  # pixel coordinates are clamped here (a vertex just past the near plane)
+_MAX_RANGE = 40.0  # [m] largest RenderParams.max_range
 _MAX_COORDINATE = 1.0e7  # [m] a pose beyond this is refused (float32 texel precision)
 _SENTINEL = 1.0e9  # a ground point that maps outside every texture window
 _NOISE_PAD = 32  # the noise bank is this much larger than the frame: random offsets
@@ -95,11 +108,21 @@ _UNIT_CIRCLE = np.column_stack(
         np.sin(np.linspace(0.0, 2.0 * math.pi, _GLARE_VERTICES, endpoint=False)),
     )
 )
+_GLARE_SEPARATION = 0.5  # [m] glare spots of one frame are at least this far apart
 _JITTER = 0.02  # [m] glare spots are jittered this much around a footprint pixel
 
 
 class RenderError(ValueError):
     """Render parameters, a camera or a pose the renderer cannot use; the message says which."""
+
+
+def _entropy(seed: int) -> int:
+    """A seed as the non-negative integer numpy's SeedSequence takes (-1 and 1 differ)."""
+    return seed % (1 << 64)
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _check_bgr(name: str, value: object) -> None:
@@ -138,11 +161,13 @@ class RenderParams:
     tile_texels: int = 320  # tiles of 320 x 320 texels (6.4 m square)
     cache_tiles: int = 48  # LRU cache: 48 x 300 kB of tiles at most
     draw_downsample: int = 2  # the ground is warped at 1/2 resolution, then upsampled
-    max_range: float = 20.0  # [m] ground and solids are drawn out to this from the camera
+    max_range: float = 20.0  # [m] ground and solids are drawn out to this (at most 40 m)
     fog_start: float = 0.6  # fraction of max_range where the ground begins to fade into haze
     grass_bgr: Bgr = (62, 128, 84)  # lush grass: hue 100 deg, S 131, V 128
     dry_grass_bgr: Bgr = (70, 150, 140)  # the yellow-green of dry patches (hue 68 deg)
-    grass_dryness: float = 0.35  # largest mix towards dry grass
+    # largest mix towards dry grass: 0.2 moves the hue by up to 8 deg, which a frame's grass
+    # model still takes for grass (a larger mix makes the dry patches evidence)
+    grass_dryness: float = 0.2
     dry_patch_size: float = 5.0  # [m] lattice spacing of the dryness noise
     patch_sizes: tuple[float, ...] = (3.0, 0.7, 0.15)  # [m] brightness noise octaves
     patch_gains: tuple[float, ...] = (0.12, 0.10, 0.07)  # relative brightness amplitude each
@@ -152,7 +177,7 @@ class RenderParams:
     # sky
     sky_zenith_bgr: Bgr = (205, 150, 95)
     sky_horizon_bgr: Bgr = (235, 222, 205)
-    haze_bgr: Bgr = (150, 168, 150)
+    haze_bgr: Bgr = (140, 160, 138)
     # solids
     barrel_orange_bgr: Bgr = (18, 96, 235)
     barrel_white_bgr: Bgr = (236, 238, 238)
@@ -174,6 +199,9 @@ class RenderParams:
     glare_mean_count: float = 2.0  # Poisson mean of the glare spots per frame
     glare_radius: tuple[float, float] = (0.006, 0.016)  # [m] on the ground, uniform
     glare_max_distance: float = 6.0  # [m] from the camera
+    # [m^2] most ground a spot may cover, in whole pixels of the drawing resolution: below
+    # the vision's min_blob_area (0.004 m^2), so that despeckling removes the spots
+    glare_max_area: float = 0.002
     glare_bgr: Bgr = (250, 253, 255)
     noise_sigma: float = 2.0  # per-channel sensor noise (0 = none)
 
@@ -195,8 +223,8 @@ class RenderParams:
             _check_bgr(name, getattr(self, name))
         if len(self.patch_sizes) != len(self.patch_gains):
             msg = (
-                f"RenderParams.patch_sizes and patch_gains need equal lengths, got "
-                f"{len(self.patch_sizes)} and {len(self.patch_gains)}"
+                f"RenderParams.patch_gains needs one gain per entry of patch_sizes "
+                f"({len(self.patch_sizes)}), got {len(self.patch_gains)}"
             )
             raise RenderError(msg)
         for i, size in enumerate(self.patch_sizes):
@@ -216,61 +244,58 @@ class RenderParams:
             ):
                 msg = f"RenderParams.vehicle_shadow[{i}] must be >= 3 finite (x, y) points"
                 raise RenderError(msg)
-        if not all(0.0 <= g <= 1.0 for g in self.shadow_gain_bgr) or len(self.shadow_gain_bgr) != 3:
-            msg = f"RenderParams.shadow_gain_bgr must be 3 values in [0, 1], got {self.shadow_gain_bgr}"
+        gains = self.shadow_gain_bgr
+        if len(gains) != 3 or not all(0.0 <= g <= 1.0 for g in gains):
+            msg = f"RenderParams.shadow_gain_bgr must be 3 values in [0, 1], got {gains}"
             raise RenderError(msg)
 
     def _check_numbers(self) -> None:
-        positive = (
-            "frame_rate",
-            "texture_resolution",
-            "max_range",
-            "dry_patch_size",
-            "leader_height",
-            "wall_piece_length",
-            "glare_max_distance",
+        checks: tuple[tuple[tuple[str, ...], Callable[[float], bool], str], ...] = (
+            (
+                (
+                    "frame_rate",
+                    "texture_resolution",
+                    "max_range",
+                    "dry_patch_size",
+                    "leader_height",
+                    "wall_piece_length",
+                    "glare_max_distance",
+                    "glare_max_area",
+                ),
+                lambda v: math.isfinite(v) and v > 0.0,
+                "finite and > 0",
+            ),
+            (
+                ("fog_start", "grass_dryness", "paint_coverage", "ambient"),
+                lambda v: 0.0 <= v <= 1.0,
+                "in [0, 1]",
+            ),
+            (
+                ("blade_gain", "glare_mean_count", "noise_sigma"),
+                lambda v: math.isfinite(v) and v >= 0.0,
+                "finite and >= 0",
+            ),
+            (("sun_elevation_deg",), lambda v: 0.0 < v <= 90.0, "in (0, 90]"),
+            (("sun_azimuth_deg",), math.isfinite, "finite"),
+            (("max_range",), lambda v: v <= _MAX_RANGE, f"<= {_MAX_RANGE} m"),
         )
-        for name in positive:
+        for names, good, wanted in checks:
+            for name in names:
+                value = getattr(self, name)
+                if not _is_number(value) or not good(float(value)):
+                    msg = f"RenderParams.{name} must be {wanted}, got {value!r}"
+                    raise RenderError(msg)
+        least = {"tile_texels": 16, "cache_tiles": 1, "barrel_sides": 6, "shading_levels": 2}
+        for name, lowest in least.items():
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                msg = f"RenderParams.{name} must be finite and > 0, got {value!r}"
+            if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
+                msg = f"RenderParams.{name} must be an int >= {lowest}, got {value!r}"
                 raise RenderError(msg)
-        unit = ("fog_start", "grass_dryness", "paint_coverage", "ambient")
-        for name in unit:
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                msg = f"RenderParams.{name} must lie in [0, 1], got {value!r}"
-                raise RenderError(msg)
-        non_negative = ("blade_gain", "glare_mean_count", "noise_sigma", *())
-        for name in non_negative:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                msg = f"RenderParams.{name} must be finite and >= 0, got {value!r}"
-                raise RenderError(msg)
-        integers = (
-            ("tile_texels", 16),
-            ("cache_tiles", 1),
-            ("barrel_sides", 6),
-            ("shading_levels", 2),
-        )
-        for name, least in integers:
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < least:
-                msg = f"RenderParams.{name} must be an int >= {least}, got {value!r}"
-                raise RenderError(msg)
-        if self.draw_downsample not in (1, 2, 4):
-            msg = f"RenderParams.draw_downsample must be 1, 2 or 4, got {self.draw_downsample}"
-            raise RenderError(msg)
-        if not 0.0 < self.sun_elevation_deg <= 90.0:
-            msg = (
-                f"RenderParams.sun_elevation_deg must lie in (0, 90], got {self.sun_elevation_deg}"
-            )
-            raise RenderError(msg)
-        if not math.isfinite(self.sun_azimuth_deg):
-            msg = f"RenderParams.sun_azimuth_deg must be finite, got {self.sun_azimuth_deg}"
+        if self.draw_downsample not in (1, 2, 4) or isinstance(self.draw_downsample, bool):
+            msg = f"RenderParams.draw_downsample must be 1, 2 or 4, got {self.draw_downsample!r}"
             raise RenderError(msg)
         low, high = self.glare_radius
-        if not 0.0 < low <= high:
+        if not (_is_number(low) and _is_number(high) and 0.0 < low <= high):
             msg = f"RenderParams.glare_radius must satisfy 0 < low <= high, got {self.glare_radius}"
             raise RenderError(msg)
 
@@ -374,9 +399,10 @@ def _static_shadows(course: Course, params: RenderParams) -> list[FloatArray]:
             feet = [_box_corners(*box) for box in obstacle.segment_boxes()]
             height = obstacle.height
         for foot in feet:
-            points = np.vstack((foot, foot + height * offset)).astype(np.float32)
-            hull = np.asarray(cv2.convexHull(points), dtype=np.float32).reshape(-1, 2)
-            polygons.append(hull.astype(np.float64))
+            centre = foot.mean(axis=0)  # the hull is taken in float32: near the origin
+            points = np.vstack((foot - centre, foot - centre + height * offset))
+            hull = np.asarray(cv2.convexHull(points.astype(np.float32)), dtype=np.float64)
+            polygons.append(hull.reshape(-1, 2) + centre)
     return polygons
 
 
@@ -399,7 +425,7 @@ class GroundTexture:
         self.course = course
         self.params = params
         self.seed = int(seed)
-        salts = np.random.SeedSequence(abs(self.seed)).generate_state(
+        salts = np.random.SeedSequence(_entropy(self.seed)).generate_state(
             len(params.patch_sizes) + 2, dtype=np.uint64
         )
         self._salts = [np.uint64(s) for s in salts]
@@ -482,7 +508,7 @@ class GroundTexture:
     def render_tile(self, i: int, j: int) -> UInt8Array:
         """Render tile ``(i, j)``: grass, then paint, then the static shadows."""
         p = self.params
-        n, extent, res = p.tile_texels, p.tile_extent, p.texture_resolution
+        n, extent = p.tile_texels, p.tile_extent
         cols = np.arange(i * n, (i + 1) * n, dtype=np.int64)[None, :]
         rows = np.arange(j * n, (j + 1) * n, dtype=np.int64)[:, None]
         blade = _hash_unit(cols, rows, self._salts[0])
@@ -492,23 +518,29 @@ class GroundTexture:
         np.maximum(brightness, np.float32(0.2), out=brightness)
         dry = self._octave(i, j, p.dry_patch_size, self._salts[1])
         dry = np.clip(np.float32(0.5) + dry, 0.0, 1.0) * np.float32(p.grass_dryness)
-        lush = np.array(p.grass_bgr, dtype=np.float32)
-        towards_dry = np.array(p.dry_grass_bgr, dtype=np.float32) - lush
-        colour = (lush + dry[..., None] * towards_dry) * brightness[..., None]
-
+        dry *= brightness
         x0, y0 = i * extent, j * extent
         paint = self._paint_mask(x0, y0)
+        alpha = None
         if paint is not None:
             alpha = paint.astype(np.float32) * np.float32(p.paint_coverage / 255.0)
             alpha *= np.float32(1.0) + np.float32(0.08) * blade
-            paint_colour = np.array(p.paint_bgr, dtype=np.float32)
-            colour += alpha[..., None] * (paint_colour - colour)
         shade = self._shadow_mask(x0, y0)
-        if shade is not None:
-            loss = np.float32(1.0) - np.array(p.shadow_gain_bgr, dtype=np.float32)
-            colour *= np.float32(1.0) - shade.astype(np.float32)[..., None] * (loss / 255.0)
+        shade_f = None if shade is None else shade.astype(np.float32) * np.float32(1.0 / 255.0)
+        planes = []
+        # channel by channel: numpy is several times faster on contiguous planes than when
+        # broadcasting over a last axis of 3
+        for ch in range(3):
+            lush = np.float32(p.grass_bgr[ch])
+            plane = lush * brightness + np.float32(p.dry_grass_bgr[ch] - lush) * dry
+            if alpha is not None:
+                plane += alpha * (np.float32(p.paint_bgr[ch]) - plane)
+            if shade_f is not None:
+                plane *= np.float32(1.0) - np.float32(1.0 - p.shadow_gain_bgr[ch]) * shade_f
+            plane += np.float32(0.5)
+            planes.append(np.clip(plane, 0.0, 255.0).astype(np.uint8))
         self.tiles_rendered += 1
-        return np.asarray(np.clip(colour + 0.5, 0.0, 255.0).astype(np.uint8), dtype=np.uint8)
+        return np.asarray(cv2.merge(planes), dtype=np.uint8)
 
     def _texel_coordinates(self, points: FloatArray, x0: float, y0: float) -> Int32Array:
         """World points (..., 2) to fixed-point texel coordinates of the tile at (x0, y0)."""
@@ -530,10 +562,12 @@ class GroundTexture:
             & np.all(np.maximum(self._starts, self._ends) >= lo, axis=1)
         )
         joints = np.flatnonzero(np.all((self._joints >= lo) & (self._joints <= hi), axis=1))
-        pot_margin = self._potholes[:, 2] + 3.0 * res
+        # a pothole whose bounding square, grown by 3 texels, meets the tile's
+        reach = (self._potholes[:, 2] + 3.0 * res)[:, None]
+        centres = self._potholes[:, :2]
+        tile_lo, tile_hi = np.array([x0, y0]), np.array([x0 + extent, y0 + extent])
         holes = np.flatnonzero(
-            np.all(self._potholes[:, :2] >= lo[None, :] - pot_margin[:, None] + margin, axis=1)
-            & np.all(self._potholes[:, :2] <= hi[None, :] + pot_margin[:, None] - margin, axis=1)
+            np.all((centres + reach >= tile_lo) & (centres - reach <= tile_hi), axis=1)
         )
         if near.size == 0 and holes.size == 0:
             return None
@@ -547,7 +581,7 @@ class GroundTexture:
             normal = np.column_stack((-d[:, 1], d[:, 0])) * (half / length)[:, None]
             quads = np.stack((a + normal, b + normal, b - normal, a - normal), axis=1)
             if quads.shape[0]:
-                cv2.fillPoly(mask, self._texel_coordinates(quads, x0, y0), 255, cv2.LINE_AA, _SHIFT)
+                _fill(mask, self._texel_coordinates(quads, x0, y0), (255,), cv2.LINE_AA)
         radius = round(half / res * _ONE)
         for centre in self._texel_coordinates(self._joints[joints], x0, y0):
             cv2.circle(mask, (int(centre[0]), int(centre[1])), radius, 255, -1, cv2.LINE_AA, _SHIFT)
@@ -784,6 +818,16 @@ class CourseRenderer:
         self._window_key: tuple[int, int, int, int] | None = None
         self.windows_built = 0
 
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        """Shape of a frame: (height, width, 3)."""
+        return self._shape
+
+    @property
+    def draw_camera(self) -> PinholeCamera:
+        """The camera at the drawing resolution (``camera.downsampled(draw_downsample)``)."""
+        return self._draw_camera
+
     # -- set-up ---------------------------------------------------------------------------
 
     def _setup_ground(self) -> None:
@@ -836,8 +880,34 @@ class CourseRenderer:
             self._base_map: Float32Array | None = np.ascontiguousarray(base_map, dtype=np.float32)
         else:
             self._base_map = None
-        near_enough = valid & (distance <= p.glare_max_distance)
-        self._glare_points = ground[near_enough].copy()
+        near = (valid & (distance <= p.glare_max_distance)).reshape(gh, gw)
+        self._setup_glare(ground.reshape(gh, gw, 2), near)
+
+    def _setup_glare(self, ground: FloatArray, candidate: npt.NDArray[np.bool_]) -> None:
+        """Where glare may appear, and how large a spot may be there.
+
+        A spot covers whole pixels, and the blur of resampling and segmentation widens it by
+        about a pixel on each side: with a pixel's footprint ``a`` across by ``b`` along (at
+        the drawing resolution), a spot of radius r marks about ``(2 r + 2 a)(2 r + 2 b)``
+        of ground. Its radius is capped where that would exceed ``glare_max_area``, and
+        pixels too coarse for even the smallest spot get no glare.
+        """
+        p = self.params
+        gh, gw = ground.shape[:2]
+        across = np.full((gh, gw), np.inf)
+        along = np.full((gh, gw), np.inf)
+        with np.errstate(invalid="ignore"):
+            across[:, :-1] = np.hypot(*np.moveaxis(ground[:, 1:] - ground[:, :-1], -1, 0))
+            along[:-1] = np.hypot(*np.moveaxis(ground[1:] - ground[:-1], -1, 0))
+        a, b = across[candidate], along[candidate]
+        ok = np.isfinite(a) & np.isfinite(b)
+        a, b = a[ok], b[ok]
+        m = p.glare_max_area
+        # (2 r + 2 a)(2 r + 2 b) = m, solved for r
+        largest = (np.sqrt(np.maximum((a - b) ** 2 + m, 0.0)) - (a + b)) / 2.0
+        keep = largest >= p.glare_radius[0]
+        self._glare_points = ground[candidate][ok][keep].copy()
+        self._glare_largest = largest[keep].copy()
 
     def _background(self, pixels: FloatArray, ground: npt.NDArray[np.bool_]) -> UInt8Array:
         """Sky (by the elevation of each pixel's ray) where there is no ground, haze below."""
@@ -859,10 +929,12 @@ class CourseRenderer:
         p = self.params
         gh, gw = self._small_shape[:2]
         mask = np.zeros((gh, gw), dtype=np.uint8)
+        steps = 16 if self.camera.intrinsics.has_distortion else 1  # edges bend with the lens
         for polygon in p.vehicle_shadow:
-            ground = np.column_stack(
+            corners = np.column_stack(
                 (np.asarray(polygon, dtype=np.float64), np.zeros(len(polygon)))
             )
+            ground = _subdivided(corners, steps)
             optical = (ground - self._optical_origin) @ self._base_from_optical_rotation
             clipped = self._clip_near(optical)
             if clipped is None:
@@ -888,7 +960,7 @@ class CourseRenderer:
         if p.noise_sigma <= 0.0:
             self._noise: tuple[UInt8Array, UInt8Array] | None = None
             return
-        rng = np.random.default_rng([abs(self.seed), self._camera_salt, 1])
+        rng = np.random.default_rng([_entropy(self.seed), self._camera_salt, 1])
         gh, gw = self._small_shape[:2]
         noise = np.rint(rng.normal(0.0, p.noise_sigma, (gh + _NOISE_PAD, gw + _NOISE_PAD, 3)))
         self._noise = (
@@ -955,7 +1027,9 @@ class CourseRenderer:
         planes = np.array(
             [[1.0, 0.0, -x_lo], [-1.0, 0.0, x_hi], [0.0, 1.0, -y_lo], [0.0, -1.0, y_hi]]
         )
-        self._planes = planes / np.linalg.norm(planes, axis=1)[:, None]
+        planes /= np.linalg.norm(planes, axis=1)[:, None]
+        self._cull_normals = np.vstack((planes, [0.0, 0.0, 1.0]))
+        self._cull_offsets = np.array([0.0, 0.0, 0.0, 0.0, _NEAR])
 
     # -- per frame ------------------------------------------------------------------------
 
@@ -1025,7 +1099,7 @@ class CourseRenderer:
     def frame_rng(self, t: float) -> np.random.Generator:
         """The glare generator of the frame at time ``t`` when none is given."""
         micros = round(t * 1e6) % (1 << 63)
-        return np.random.default_rng([abs(self.seed), self._camera_salt, micros])
+        return np.random.default_rng([_entropy(self.seed), self._camera_salt, micros])
 
     def _check_input(self, pose: Pose2D, t: float) -> None:
         if not isinstance(pose, Pose2D):
@@ -1119,8 +1193,8 @@ class CourseRenderer:
             band = small[b0:b1]
             cv2.blendLinear(band, self._band_background, self._band_clear, self._band_fog, dst=band)
         if self._shadow is not None:
-            r, c, attenuation = self._shadow
-            roi = small[r, c]
+            rows_in, cols_in, attenuation = self._shadow
+            roi = small[rows_in, cols_in]
             cv2.multiply(roi, attenuation, dst=roi, scale=1.0 / 255.0)
 
     def _optical_from_world(self, pose: Pose2D) -> tuple[FloatArray, FloatArray]:
@@ -1134,10 +1208,13 @@ class CourseRenderer:
 
     def _visible(self, optical: FloatArray, radii: FloatArray) -> npt.NDArray[np.bool_]:
         """Which bounding spheres (optical centres (n, 3), radii) may show in the image."""
-        ahead = optical[:, 2] > _NEAR - radii
-        inside = np.all(optical @ self._planes.T > -radii[:, None], axis=1)
-        near = np.hypot(optical[:, 0], optical[:, 2]) < self.params.max_range + radii
-        return np.asarray(ahead & inside & near, dtype=np.bool_)
+        # signed distances to the four side planes and the near plane, all at once
+        inside = np.all(
+            optical @ self._cull_normals.T > self._cull_offsets - radii[:, None], axis=1
+        )
+        reach = self.params.max_range + radii
+        near = np.einsum("ij,ij->i", optical, optical) < reach * reach
+        return np.asarray(inside & near, dtype=np.bool_)
 
     def _frame_barrels(self, t: float) -> FloatArray:
         if self._leader is None:
@@ -1150,63 +1227,20 @@ class CourseRenderer:
         self, pose: Pose2D, t: float, rng: np.random.Generator, image: UInt8Array
     ) -> None:
         """Steps 5 and 6: glare on the ground, then the solids far to near."""
-        p = self.params
         glare = self._glare_polygons(rng)
         if glare is not None:
-            optical = (
-                glare.reshape(-1, 3) - self._optical_origin
-            ) @ self._base_from_optical_rotation
+            base = glare.reshape(-1, 3)
+            optical = (base - self._optical_origin) @ self._base_from_optical_rotation
             pixels, valid = self._pixels(optical)
             self._draw_glare(image, pixels, valid, glare.shape[1])
         rotation, translation = self._optical_from_world(pose)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         bx, by, camera_z = (float(v) for v in self._camera_base)
-        camera = np.array([pose.x + c * bx - s * by, pose.y + s * bx + c * by])
+        camera = np.array([pose.x + c * bx - s * by, pose.y + s * bx + c * by, camera_z])
         draws: list[_Draw] = []
         world_parts: list[FloatArray] = []
-        offset = 0
-        barrels = self._frame_barrels(t)
-        if barrels.shape[0]:
-            if barrels is self._barrels:
-                spheres, radii = self._barrel_spheres, self._barrel_radii
-            else:
-                spheres = np.column_stack((barrels[:, :2], 0.5 * barrels[:, 3]))
-                radii = np.hypot(barrels[:, 2], 0.5 * barrels[:, 3])
-            seen = np.flatnonzero(self._visible(spheres @ rotation.T + translation, radii))
-            if seen.size:
-                rows = barrels[seen]
-                n, levels = p.barrel_sides, self._levels.size
-                vertices = np.empty((seen.size, n, levels, 3))
-                ring = rows[:, None, 2, None] * self._ring[None, :, :] + rows[:, None, :2]
-                vertices[..., :2] = ring[:, :, None, :]
-                vertices[..., 2] = rows[:, None, None, 3] * self._levels[None, None, :]
-                world_parts.append(vertices.reshape(-1, 3))
-                rel = camera[None, :] - rows[:, :2]
-                facing = rel @ self._face_normals.T
-                distance = np.hypot(rel[:, 0], rel[:, 1]) - rows[:, 2]
-                lids = camera_z > rows[:, 3]
-                for b in range(seen.size):
-                    faces = np.flatnonzero(facing[b] > rows[b, 2] * self._face_reach)
-                    draws.append(
-                        _Draw(float(distance[b]), "barrel", b, offset, faces, bool(lids[b]))
-                    )
-                    offset += n * levels
-        boxes = self._boxes
-        if boxes.heights.size:
-            centres = boxes.spheres[:, :3] @ rotation.T + translation
-            seen = np.flatnonzero(self._visible(centres, boxes.spheres[:, 3]))
-            if seen.size:
-                world_parts.append(boxes.faces[seen].reshape(-1, 3))
-                rel = camera[None, None, :] - boxes.mids[seen]
-                facing = np.einsum("bei,bei->be", rel, boxes.normals[seen]) > 0.0
-                sides = facing & boxes.real[seen]
-                tops = camera_z > boxes.heights[seen]
-                distance = _rectangle_distance(boxes.frames[seen], camera)
-                per_box = 5 * boxes.faces.shape[2]
-                for b, piece in enumerate(seen):
-                    faces = np.flatnonzero(np.append(sides[b], tops[b]))
-                    draws.append(_Draw(float(distance[b]), "box", int(piece), offset, faces))
-                    offset += per_box
+        offset = self._barrel_draws(t, rotation, translation, camera, draws, world_parts)
+        self._box_draws(rotation, translation, camera, offset, draws, world_parts)
         if not world_parts:
             return
         world = np.concatenate(world_parts) if len(world_parts) > 1 else world_parts[0]
@@ -1218,6 +1252,73 @@ class CourseRenderer:
                 self._draw_barrel(image, draw, pixels, valid, optical)
             else:
                 self._draw_box(image, draw, pixels, valid, optical)
+
+    def _barrel_draws(
+        self,
+        t: float,
+        rotation: FloatArray,
+        translation: FloatArray,
+        camera: FloatArray,
+        draws: list[_Draw],
+        world_parts: list[FloatArray],
+    ) -> int:
+        """Queue the barrels in view (and the leader); returns the vertices queued."""
+        barrels = self._frame_barrels(t)
+        if barrels.shape[0] == 0:
+            return 0
+        if barrels is self._barrels:
+            spheres, radii = self._barrel_spheres, self._barrel_radii
+        else:
+            spheres = np.column_stack((barrels[:, :2], 0.5 * barrels[:, 3]))
+            radii = np.hypot(barrels[:, 2], 0.5 * barrels[:, 3])
+        seen = np.flatnonzero(self._visible(spheres @ rotation.T + translation, radii))
+        if seen.size == 0:
+            return 0
+        rows = barrels[seen]
+        n, levels = self.params.barrel_sides, self._levels.size
+        vertices = np.empty((seen.size, n, levels, 3))
+        ring = rows[:, None, 2, None] * self._ring[None, :, :] + rows[:, None, :2]
+        vertices[..., :2] = ring[:, :, None, :]
+        vertices[..., 2] = rows[:, None, None, 3] * self._levels[None, None, :]
+        world_parts.append(vertices.reshape(-1, 3))
+        rel = camera[None, :2] - rows[:, :2]
+        facing = rel @ self._face_normals.T
+        distance = np.hypot(rel[:, 0], rel[:, 1]) - rows[:, 2]
+        lids = camera[2] > rows[:, 3]
+        for b in range(seen.size):
+            faces = np.flatnonzero(facing[b] > rows[b, 2] * self._face_reach)
+            draws.append(
+                _Draw(float(distance[b]), "barrel", b, b * n * levels, faces, bool(lids[b]))
+            )
+        return seen.size * n * levels
+
+    def _box_draws(
+        self,
+        rotation: FloatArray,
+        translation: FloatArray,
+        camera: FloatArray,
+        offset: int,
+        draws: list[_Draw],
+        world_parts: list[FloatArray],
+    ) -> None:
+        """Queue the boxes and wall pieces in view, their vertices from ``offset`` on."""
+        boxes = self._boxes
+        if boxes.heights.size == 0:
+            return
+        centres = boxes.spheres[:, :3] @ rotation.T + translation
+        seen = np.flatnonzero(self._visible(centres, boxes.spheres[:, 3]))
+        if seen.size == 0:
+            return
+        world_parts.append(boxes.faces[seen].reshape(-1, 3))
+        rel = camera[None, None, :2] - boxes.mids[seen]
+        facing = np.einsum("bei,bei->be", rel, boxes.normals[seen]) > 0.0
+        sides = facing & boxes.real[seen]
+        tops = camera[2] > boxes.heights[seen]
+        distance = _rectangle_distance(boxes.frames[seen], camera[:2])
+        per_box = 5 * boxes.faces.shape[2]
+        for b, piece in enumerate(seen):
+            faces = np.flatnonzero(np.append(sides[b], tops[b]))
+            draws.append(_Draw(float(distance[b]), "box", int(piece), offset + b * per_box, faces))
 
     def _pixels(self, optical: FloatArray) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
         """Pixels (n, 2) and validity of points (n, 3) in the optical frame.
@@ -1243,7 +1344,8 @@ class CourseRenderer:
     def project(self, points: FloatArray) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
         """Pixels (n, 2) and validity of points (n, 3) in ``base_link``, as the solids use.
 
-        Equal to ``camera.pixel_from_base(points)`` (the tests check it).
+        Pixels of the drawing resolution: equal to
+        ``draw_camera.pixel_from_base(points)`` (the tests check it).
         """
         optical = (np.asarray(points, dtype=np.float64) - self._optical_origin) @ (
             self._base_from_optical_rotation
@@ -1264,7 +1366,13 @@ class CourseRenderer:
         index = np.minimum((draws[:, 0] * candidates.shape[0]).astype(np.intp), last)
         centres = candidates[index] + _JITTER * (2.0 * draws[:, 1:3] - 1.0)
         low, high = p.glare_radius
-        radii = low + (high - low) * draws[:, 3]
+        radii = np.minimum(low + (high - low) * draws[:, 3], self._glare_largest[index])
+        if count > 1:
+            # spots closer than _GLARE_SEPARATION would merge into one larger blob
+            gaps = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
+            crowded = np.triu(gaps < _GLARE_SEPARATION, k=1).any(axis=0)
+            centres, radii = centres[~crowded], radii[~crowded]
+            count = centres.shape[0]
         discs = np.zeros((count, _GLARE_VERTICES, 3))
         discs[..., :2] = centres[:, None, :] + radii[:, None, None] * _UNIT_CIRCLE[None, :, :]
         return discs
@@ -1275,7 +1383,8 @@ class CourseRenderer:
         ok = valid.reshape(-1, vertices).all(axis=1)
         if ok.any():
             spots = _fixed(pixels.reshape(-1, vertices, 2)[ok])
-            cv2.fillPoly(image, spots, self.params.glare_bgr, cv2.LINE_AA, _SHIFT)
+            # no anti-aliasing: a soft rim would mark pixels beyond the spot's own
+            _fill(image, spots, self.params.glare_bgr, cv2.LINE_8)
 
     def _draw_barrel(
         self,
@@ -1304,7 +1413,7 @@ class CourseRenderer:
                 cuts = [0, *(np.flatnonzero(groups[1:] != groups[:-1]) + 1).tolist(), groups.size]
                 for a, b in itertools.pairwise(cuts):
                     colour = self._group_colours[int(groups[a])]
-                    cv2.fillPoly(image, fixed[a:b], colour, cv2.LINE_8, _SHIFT)
+                    _fill(image, fixed[a:b], colour, cv2.LINE_8)
             if draw.lid:
                 cv2.fillPoly(image, [_fixed(grid[:, -1])], self._lid_colour, cv2.LINE_8, _SHIFT)
             return
@@ -1369,23 +1478,20 @@ class CourseRenderer:
             cv2.fillPoly(image, [_fixed(pixels)], colour, cv2.LINE_8, _SHIFT)
 
 
+def _fill(image: UInt8Array, polygons: Int32Array, colour: Sequence[int], line_type: int) -> None:
+    """``cv2.fillPoly`` of an (n, k, 2) array of n polygons of k fixed-point vertices.
+
+    OpenCV takes the 3-D array as n contours directly (no list of n arrays is built); its
+    stubs only name sequences, hence the cast.
+    """
+    contours = cast("Sequence[Int32Array]", polygons)
+    cv2.fillPoly(image, contours, colour, line_type, _SHIFT)
+
+
 def _fixed(pixels: FloatArray) -> Int32Array:
     """Pixel coordinates as OpenCV's fixed-point polygon vertices (``_SHIFT`` bits)."""
     clamped = np.clip(pixels, -_MAX_PIXEL, _MAX_PIXEL)
     return np.rint(clamped * _ONE).astype(np.int32)
-
-
-def _to_base(pose: Pose2D, points: FloatArray) -> FloatArray:
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    dx = points[:, 0] - pose.x
-    dy = points[:, 1] - pose.y
-    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
-
-
-def _to_world(pose: Pose2D, points: FloatArray) -> FloatArray:
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    x, y = points[:, 0], points[:, 1]
-    return np.column_stack((pose.x + c * x - s * y, pose.y + s * x + c * y))
 
 
 def _rectangle_distance(frames: FloatArray, point: FloatArray) -> FloatArray:
@@ -1471,7 +1577,7 @@ def measure_render_cost(
         raise RenderError(msg)
     digest = sha256()
     costs: list[float] = []
-    image = np.empty(renderer._shape, dtype=np.uint8)  # noqa: SLF001 -- reused on purpose
+    image = np.empty(renderer.image_shape, dtype=np.uint8)
     for pose, t in zip(poses, times, strict=True):
         start = time.perf_counter()
         renderer.render(pose, t, out=image)
