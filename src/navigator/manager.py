@@ -10,6 +10,12 @@ each, knows how old each is, and on every cycle fuses what is fresh enough:
 * encoders older than ``encoder_stale`` (0.2 s) -> stop: the motor controller is not
   answering.
 
+Before a command leaves, the footprint guard (:mod:`navigator.planning.guard`) sweeps the
+footprint along it against the laser returns near the vehicle, remembered in the odometry
+frame (dead reckoning from the encoders, section 3.3;
+:mod:`navigator.perception.laser_memory`), so that obstacles the vehicle is passing still
+count after they leave the laser's view.
+
 It also owns the run state: ``idle`` until started, ``running``, ``stopped`` (by the user)
 and ``estop`` (emergency stop, until cleared by a new start). Each transition is logged
 (``logging`` and :attr:`NavigationManager.transitions`). Outside ``running`` the command is
@@ -24,12 +30,28 @@ from __future__ import annotations
 import enum
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
+from navigator.perception.laser_memory import (
+    LaserMemory,
+    LaserMemoryParams,
+    points_to_child,
+    points_to_parent,
+)
+from navigator.perception.odometry import Odometry
 from navigator.planning import PlanResult, make_planner
-from navigator.types import EncoderReading, LaserScan, PolarHistogram, SteeringCommand
+from navigator.planning.guard import GuardParams, guarded_command
+from navigator.types import (
+    EncoderReading,
+    FloatArray,
+    LaserScan,
+    PolarHistogram,
+    SteeringCommand,
+)
 
 log = logging.getLogger("navigator.manager")
 
@@ -51,6 +73,8 @@ class ManagerParams:
     camera_stale: float = 0.5
     encoder_stale: float = 0.2
     degraded_speed: float = 1.0
+    guard: GuardParams = field(default_factory=GuardParams)
+    memory: LaserMemoryParams = field(default_factory=LaserMemoryParams)
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,6 +101,7 @@ class CycleResult:
     camera_age: float
     encoder_age: float
     note: str  # why the command is what it is, beyond the planner's own reason
+    guarded: bool = False  # the footprint guard changed the planner's command
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +131,11 @@ class NavigationManager:
         self._laser: _Stamped | None = None
         self._vision: _Stamped | None = None
         self._encoder_stamp = -math.inf
+        self.odometry = Odometry(config.odometry)
+        self.travelled = 0.0  # [m] odometry path length
+        self.memory = LaserMemory(self.params.memory)
+        mount = config.laser
+        self._laser_xy = (mount.x, mount.y, mount.yaw)
 
     # --- run state ---------------------------------------------------------------------
 
@@ -135,14 +165,33 @@ class NavigationManager:
         """A laser scan (stamped when it was taken); returns its histogram."""
         histogram = self.histogrammer.histogram(scan)
         self._laser = _Stamped(scan.stamp, histogram)
+        self._remember(scan)
         return histogram
+
+    def _remember(self, scan: LaserScan) -> None:
+        """Keep the scan's nearby returns, in the odometry frame, for the footprint guard."""
+        reach = self.params.memory.reach
+        seen = (scan.ranges <= reach) & (scan.ranges >= scan.range_min)
+        x0, y0, yaw0 = self._laser_xy
+        angles = scan.angles()[seen] + yaw0
+        ranges = scan.ranges[seen]
+        base = np.column_stack((x0 + ranges * np.cos(angles), y0 + ranges * np.sin(angles)))
+        self.memory.add(points_to_parent(self.odometry.pose, base), scan.stamp, self.travelled)
+
+    def guard_points(self) -> FloatArray:
+        """The remembered laser points, in ``base_link`` now."""
+        return points_to_child(self.odometry.pose, self.memory.points())
 
     def on_vision(self, stamp: float, histogram: PolarHistogram | None) -> None:
         """The vision histogram of the frames taken at ``stamp``; None: no usable evidence."""
         self._vision = None if histogram is None else _Stamped(stamp, histogram)
 
     def on_encoders(self, reading: EncoderReading) -> None:
-        """Encoder counts arrived (the motor controller is alive)."""
+        """Encoder counts arrived (the motor controller is alive); dead-reckon with them."""
+        if reading.stamp > self._encoder_stamp:
+            before = self.odometry.pose
+            after = self.odometry.update(reading).pose
+            self.travelled += math.hypot(after.x - before.x, after.y - before.y)
         self._encoder_stamp = reading.stamp
 
     # --- the cycle -----------------------------------------------------------------------
@@ -182,6 +231,25 @@ class NavigationManager:
                 # Keep the arc: scale both, as the wheels' saturation does.
                 scale = p.degraded_speed / command.speed
                 command = SteeringCommand(command.speed * scale, command.turn_rate * scale)
+        command, guarded = guarded_command(
+            command,
+            self.guard_points(),
+            self.config.vehicle,
+            p.guard,
+            self.config.steering.max_turn_rate,
+        )
+        if guarded:
+            note = (note + "; " if note else "") + "footprint guard: slowed or stopped"
         return CycleResult(
-            now, command, self.state, laser, vision, plan, laser_age, camera_age, encoder_age, note
+            now,
+            command,
+            self.state,
+            laser,
+            vision,
+            plan,
+            laser_age,
+            camera_age,
+            encoder_age,
+            note,
+            guarded,
         )

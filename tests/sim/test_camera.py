@@ -149,6 +149,18 @@ def test_same_seed_pose_and_time_give_the_identical_image(left: PinholeCamera) -
     )
 
 
+def test_the_downsampled_frame_is_the_frame_before_upsampling(left: PinholeCamera) -> None:
+    scene = course(lines=(((0.0, 1.0), (30.0, 1.0)),), obstacles=(Barrel(4.0, 0.6),))
+    renderer = CourseRenderer(scene, left, RenderParams(glare_mean_count=3.0), seed=2)
+    pose = Pose2D(0.5, 0.1, 0.05)
+    small = renderer.render_downsampled(pose, 1.0, np.random.default_rng(7))
+    full = renderer.render(pose, 1.0, np.random.default_rng(7))
+    assert small.shape == (240, 320, 3)
+    upsampled = cv2.resize(small, (640, 480), interpolation=cv2.INTER_LINEAR)
+    assert np.abs(upsampled.astype(int) - full).max() <= 1
+    assert renderer.draw_camera.intrinsics.width == 320
+
+
 def test_an_explicit_generator_draws_the_glare(left: PinholeCamera) -> None:
     renderer = CourseRenderer(course(), left, RenderParams(glare_mean_count=5.0), seed=1)
     pose = Pose2D(0.0, 0.0, 0.0)
@@ -535,14 +547,16 @@ def full_course_renderer(left: PinholeCamera) -> CourseRenderer:
         ),
         potholes=(Pothole(10.0, 0.0),),
     )
-    return CourseRenderer(scene, left, RenderParams(), seed=1)
+    return CourseRenderer(scene, left, PLAIN, seed=1)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(st.floats(-50.0, 80.0), st.floats(-20.0, 20.0), st.floats(-math.pi, math.pi))
 def test_any_pose_on_a_full_course_renders(
     full_course_renderer: CourseRenderer, x: float, y: float, yaw: float
 ) -> None:
     image = full_course_renderer.render(Pose2D(x, y, yaw), 0.0)
     assert image.shape == (480, 640, 3)
-    assert int(cv2.countNonZero(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))) > 0.9 * 640 * 480
+    # the default cameras see ground only, out to 6 m: haze would mean a pixel sampled
+    # outside the texture window
+    assert not np.all(image == np.array(PLAIN.haze_bgr, dtype=np.uint8), axis=2).any()

@@ -101,15 +101,7 @@ _SENTINEL = 1.0e9  # a ground point that maps outside every texture window
 _NOISE_PAD = 32  # the noise bank is this much larger than the frame: random offsets
 _HULL_STEP = 4  # every 4th pixel of the footprint feeds its convex hull
 _WINDOW_MARGIN = 3  # [texels] around the footprint, for bilinear sampling
-_GLARE_VERTICES = 12
-_UNIT_CIRCLE = np.column_stack(
-    (
-        np.cos(np.linspace(0.0, 2.0 * math.pi, _GLARE_VERTICES, endpoint=False)),
-        np.sin(np.linspace(0.0, 2.0 * math.pi, _GLARE_VERTICES, endpoint=False)),
-    )
-)
 _GLARE_SEPARATION = 0.5  # [m] glare spots of one frame are at least this far apart
-_JITTER = 0.02  # [m] glare spots are jittered this much around a footprint pixel
 
 
 class RenderError(ValueError):
@@ -182,12 +174,12 @@ class RenderParams:
     barrel_orange_bgr: Bgr = (18, 96, 235)
     barrel_white_bgr: Bgr = (236, 238, 238)
     barrel_stripes: tuple[tuple[float, float], ...] = ((0.52, 0.64), (0.76, 0.88))
-    barrel_sides: int = 32
+    barrel_sides: int = 24
     leader_height: float = 0.95  # [m] the leader is drawn as a barrel this tall
     box_bgr: Bgr = (60, 110, 165)  # cardboard
     wall_bgr: Bgr = (205, 210, 212)  # white-painted boards
     wall_piece_length: float = 1.0  # [m] walls are cut into pieces for the painter's order
-    shading_levels: int = 16
+    shading_levels: int = 12
     # light
     sun_azimuth_deg: float = 225.0  # from the south-west
     sun_elevation_deg: float = 50.0
@@ -906,7 +898,10 @@ class CourseRenderer:
         # (2 r + 2 a)(2 r + 2 b) = m, solved for r
         largest = (np.sqrt(np.maximum((a - b) ** 2 + m, 0.0)) - (a + b)) / 2.0
         keep = largest >= p.glare_radius[0]
+        rows, cols = np.nonzero(candidate)
+        self._glare_pixels = np.column_stack((cols, rows))[ok][keep].astype(np.float64)
         self._glare_points = ground[candidate][ok][keep].copy()
+        self._glare_scale = np.column_stack((a, b))[keep]  # [m] per pixel across, along
         self._glare_largest = largest[keep].copy()
 
     def _background(self, pixels: FloatArray, ground: npt.NDArray[np.bool_]) -> UInt8Array:
@@ -1055,30 +1050,10 @@ class CourseRenderer:
                 ``out`` has the wrong shape or type.
         """
         self._check_input(pose, t)
-        if out is None:
-            image = np.empty(self._shape, dtype=np.uint8)
-        elif (
-            not isinstance(out, np.ndarray)
-            or out.dtype != np.uint8
-            or out.shape != self._shape
-            or not out.flags.c_contiguous
-        ):
-            msg = f"out must be a C-contiguous uint8 array of shape {self._shape}"
-            raise RenderError(msg)
-        else:
-            image = out
-        if rng is None:
-            rng = self.frame_rng(t)
+        image = self._output(out, self._shape)
         downsampled = self.params.draw_downsample > 1
         small = self._small if downsampled else image
-        self._draw_ground(pose, small)
-        self._draw_glare_and_solids(pose, t, rng, small)
-        if self._noise is not None:
-            dy, dx = divmod(int(rng.integers(0, _NOISE_PAD * _NOISE_PAD)), _NOISE_PAD)
-            gh, gw = small.shape[:2]
-            plus, minus = self._noise
-            cv2.add(small, plus[dy : dy + gh, dx : dx + gw], dst=small)
-            cv2.subtract(small, minus[dy : dy + gh, dx : dx + gw], dst=small)
+        self._draw(pose, t, self.frame_rng(t) if rng is None else rng, small)
         if downsampled:
             # bilinear upsampling as cv2.resize does it (pixel centres aligned), but through
             # warpAffine, whose fixed-point path is about twice as fast
@@ -1092,13 +1067,60 @@ class CourseRenderer:
             )
         return image
 
+    def render_downsampled(
+        self,
+        pose: Pose2D,
+        t: float = 0.0,
+        rng: np.random.Generator | None = None,
+        out: UInt8Array | None = None,
+    ) -> UInt8Array:
+        """The frame as drawn, before upsampling: what :attr:`draw_camera` sees.
+
+        The same image as :meth:`render` at ``1 / draw_downsample`` of its size, without
+        the cost of upsampling it. A vision pipeline built on the draw cameras with
+        ``VisionParams.downsample = 1`` segments it directly, skipping its own area
+        averaging as well; it sees the same pixels as one that segments :meth:`render`'s
+        frames at ``downsample = draw_downsample``, but for the blur of the round trip.
+
+        Raises:
+            RenderError: as :meth:`render`.
+        """
+        self._check_input(pose, t)
+        small = self._output(out, self._small_shape)
+        self._draw(pose, t, self.frame_rng(t) if rng is None else rng, small)
+        return small
+
+    def _output(self, out: UInt8Array | None, shape: tuple[int, int, int]) -> UInt8Array:
+        if out is None:
+            return np.empty(shape, dtype=np.uint8)
+        if (
+            not isinstance(out, np.ndarray)
+            or out.dtype != np.uint8
+            or out.shape != shape
+            or not out.flags.c_contiguous
+        ):
+            msg = f"out must be a C-contiguous uint8 array of shape {shape}"
+            raise RenderError(msg)
+        return out
+
+    def _draw(self, pose: Pose2D, t: float, rng: np.random.Generator, small: UInt8Array) -> None:
+        """Steps 1-6 of the module docstring, at the drawing resolution."""
+        self._draw_ground(pose, small)
+        self._draw_glare_and_solids(pose, t, rng, small)
+        if self._noise is not None:
+            dy, dx = divmod(int(rng.integers(0, _NOISE_PAD * _NOISE_PAD)), _NOISE_PAD)
+            gh, gw = small.shape[:2]
+            plus, minus = self._noise
+            cv2.add(small, plus[dy : dy + gh, dx : dx + gw], dst=small)
+            cv2.subtract(small, minus[dy : dy + gh, dx : dx + gw], dst=small)
+
     def frame(self, pose: Pose2D, t: float, rng: np.random.Generator | None = None) -> CameraFrame:
         """:meth:`render` wrapped as the :class:`CameraFrame` of this camera, stamped ``t``."""
         return CameraFrame(t, self.camera.camera_id, self.render(pose, t, rng))
 
     def frame_rng(self, t: float) -> np.random.Generator:
         """The glare generator of the frame at time ``t`` when none is given."""
-        micros = round(t * 1e6) % (1 << 63)
+        micros = round(math.fmod(t, 1.0e9) * 1e6) % (1 << 63)  # fmod: t * 1e6 stays finite
         return np.random.default_rng([_entropy(self.seed), self._camera_salt, micros])
 
     def _check_input(self, pose: Pose2D, t: float) -> None:
@@ -1226,13 +1248,8 @@ class CourseRenderer:
     def _draw_glare_and_solids(
         self, pose: Pose2D, t: float, rng: np.random.Generator, image: UInt8Array
     ) -> None:
-        """Steps 5 and 6: glare on the ground, then the solids far to near."""
-        glare = self._glare_polygons(rng)
-        if glare is not None:
-            base = glare.reshape(-1, 3)
-            optical = (base - self._optical_origin) @ self._base_from_optical_rotation
-            pixels, valid = self._pixels(optical)
-            self._draw_glare(image, pixels, valid, glare.shape[1])
+        """Steps 4 and 5: glare on the ground, then the solids far to near."""
+        self._draw_glare(image, rng)
         rotation, translation = self._optical_from_world(pose)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         bx, by, camera_z = (float(v) for v in self._camera_base)
@@ -1352,39 +1369,41 @@ class CourseRenderer:
         )
         return self._pixels(optical)
 
-    def _glare_polygons(self, rng: np.random.Generator) -> FloatArray | None:
-        """Ground discs (n, vertices, 3) in base_link, drawn from ``rng``."""
+    def _draw_glare(self, image: UInt8Array, rng: np.random.Generator) -> None:
+        """Step 4: a Poisson number of small bright spots on the ground, drawn from ``rng``.
+
+        A spot is a ground disc, drawn as the ellipse it projects to at the pixel it is on
+        (its local scale across and along); no anti-aliasing, whose soft rim would mark
+        pixels beyond the spot's own.
+        """
         p = self.params
         candidates = self._glare_points
         if p.glare_mean_count <= 0.0 or candidates.shape[0] == 0:
-            return None
+            return
         count = int(rng.poisson(p.glare_mean_count))
         if count == 0:
-            return None
-        draws = rng.random((count, 4))  # which footprint point, jitter x and y, radius
+            return
+        draws = rng.random((count, 4))  # which footprint pixel, jitter u and v, radius
         last = candidates.shape[0] - 1
         index = np.minimum((draws[:, 0] * candidates.shape[0]).astype(np.intp), last)
-        centres = candidates[index] + _JITTER * (2.0 * draws[:, 1:3] - 1.0)
         low, high = p.glare_radius
         radii = np.minimum(low + (high - low) * draws[:, 3], self._glare_largest[index])
         if count > 1:
             # spots closer than _GLARE_SEPARATION would merge into one larger blob
-            gaps = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
-            crowded = np.triu(gaps < _GLARE_SEPARATION, k=1).any(axis=0)
-            centres, radii = centres[~crowded], radii[~crowded]
-            count = centres.shape[0]
-        discs = np.zeros((count, _GLARE_VERTICES, 3))
-        discs[..., :2] = centres[:, None, :] + radii[:, None, None] * _UNIT_CIRCLE[None, :, :]
-        return discs
-
-    def _draw_glare(
-        self, image: UInt8Array, pixels: FloatArray, valid: npt.NDArray[np.bool_], vertices: int
-    ) -> None:
-        ok = valid.reshape(-1, vertices).all(axis=1)
-        if ok.any():
-            spots = _fixed(pixels.reshape(-1, vertices, 2)[ok])
-            # no anti-aliasing: a soft rim would mark pixels beyond the spot's own
-            _fill(image, spots, self.params.glare_bgr, cv2.LINE_8)
+            points = candidates[index]
+            gaps = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+            apart = ~np.triu(gaps < _GLARE_SEPARATION, k=1).any(axis=0)
+            index, radii, draws = index[apart], radii[apart], draws[apart]
+        centres = self._glare_pixels[index] + draws[:, 1:3] - 0.5
+        axes = radii[:, None] / self._glare_scale[index]
+        for (u, v), (au, av) in zip(
+            np.rint(centres * _ONE).astype(int).tolist(),
+            np.rint(axes * _ONE).astype(int).tolist(),
+            strict=True,
+        ):
+            cv2.ellipse(
+                image, (u, v), (au, av), 0.0, 0.0, 360.0, p.glare_bgr, -1, cv2.LINE_8, _SHIFT
+            )
 
     def _draw_barrel(
         self,

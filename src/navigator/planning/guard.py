@@ -1,0 +1,105 @@
+"""The footprint guard: a last check of the planner's command against nearby obstacles.
+
+Not in the paper, which relies on the passability threshold alone ("the threshold was
+calculated to correspond to an obstacle outside of the wheel boundaries so that the
+vehicle will never collide", section 4.1). That argument holds for the wheels, but the
+footprint's corners reach past them (0.59 m from the axle at the front corners, 1.11 m at
+the rear), and an obstacle beside the vehicle has left the laser's field of view: turning
+towards an alley ahead can swing a corner into a barrel just passed. So every command is
+checked before it is sent:
+
+1. The footprint (inflated by ``margin``) is swept along the command's arc (constant speed
+   and turning rate) for ``horizon`` seconds, in steps of ``step``, against the obstacle
+   points the laser has seen recently (held, motion-compensated, by the manager).
+2. If the command touches nothing it is sent as it is. Otherwise the guard looks for the
+   safe candidate nearest to it: turning rates spread over the vehicle's range, each at
+   the command's speed and at 1/2, 1/4 and 0 of it; the nearest is the one that keeps the
+   most speed, then the one that turns least differently. A vehicle brushing past a
+   barrel thus keeps clear of it for the moment it takes, and goes on.
+3. With no safe candidate the vehicle stops; a stop touches nothing (the vehicle does not
+   move), so a vehicle boxed in stops rather than scraping its way out: the judge then
+   calls it stuck, honestly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from navigator.config import VehicleParams
+from navigator.types import FloatArray, SteeringCommand
+
+
+@dataclass(frozen=True, slots=True)
+class GuardParams:
+    """How far ahead, how finely, and with what margin the footprint is swept."""
+
+    horizon: float = 1.0  # [s]
+    step: float = 0.1  # [s]
+    margin: float = 0.05  # [m] added to the footprint on every side
+    reach: float = 4.0  # [m] points farther than this from the axle are not checked
+    turn_candidates: int = 9  # turning rates tried across +-max_turn_rate when one is needed
+
+
+def first_contact(
+    points: FloatArray, command: SteeringCommand, vehicle: VehicleParams, params: GuardParams
+) -> float:
+    """Time [s] at which the swept footprint first touches a point; inf within the horizon.
+
+    ``points`` are (n, 2) obstacle points in ``base_link``.
+    """
+    if points.size == 0:
+        return float("inf")
+    steps = round(params.horizon / params.step)
+    t = params.step * np.arange(steps + 1)
+    theta = command.turn_rate * t
+    if abs(command.turn_rate) < 1e-9:
+        x = command.speed * t
+        y = np.zeros_like(t)
+    else:
+        radius = command.speed / command.turn_rate
+        x = radius * np.sin(theta)
+        y = radius * (1.0 - np.cos(theta))
+    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    dx = points[None, :, 0] - x[:, None]
+    dy = points[None, :, 1] - y[:, None]
+    along = c * dx + s * dy  # points in the footprint's frame at each step
+    across = -s * dx + c * dy
+    m = params.margin
+    front = vehicle.axle_to_front + m
+    rear = vehicle.length - vehicle.axle_to_front + m
+    half = vehicle.width / 2.0 + m
+    inside = (along <= front) & (along >= -rear) & (np.abs(across) <= half)
+    hits = np.flatnonzero(inside.any(axis=1))
+    return float(t[hits[0]]) if hits.size else float("inf")
+
+
+def guarded_command(
+    command: SteeringCommand,
+    points: FloatArray,
+    vehicle: VehicleParams,
+    params: GuardParams,
+    max_turn_rate: float,
+) -> tuple[SteeringCommand, bool]:
+    """The command if it is safe, else the nearest safe candidate (module docstring).
+
+    Returns the command to send and whether the guard changed it.
+    """
+    if command.speed == 0.0 and command.turn_rate == 0.0:
+        return command, False
+    near = points[np.einsum("ij,ij->i", points, points) <= params.reach * params.reach]
+    if first_contact(near, command, vehicle, params) == float("inf"):
+        return command, False
+    turn_rates = np.linspace(-max_turn_rate, max_turn_rate, params.turn_candidates)
+    candidates = [
+        SteeringCommand(command.speed * fraction, float(w))
+        for fraction in (1.0, 0.5, 0.25, 0.0)
+        for w in sorted(turn_rates, key=lambda w: abs(w - command.turn_rate))
+    ]
+    for candidate in candidates:
+        if candidate.speed == 0.0 and candidate.turn_rate == 0.0:
+            continue
+        if first_contact(near, candidate, vehicle, params) == float("inf"):
+            return candidate, True
+    return SteeringCommand(0.0, 0.0), True

@@ -1,0 +1,55 @@
+"""The simulated camera rig in the loop: render both cameras, run the vision pipeline.
+
+Each camera of the configured rig gets a :class:`~navigator.sim.camera.CourseRenderer`
+(sharing one world-fixed ground texture); a frame pair at a pose goes through the same
+:class:`~navigator.pipeline.VisionFrontEnd` the real vehicle runs, to a vision histogram.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navigator.config import NavigatorConfig
+from navigator.geometry.camera import rig_from_params
+from navigator.pipeline import VisionFrontEnd, VisionOutput
+from navigator.sim.camera import CourseRenderer, GroundTexture, RenderParams
+from navigator.sim.course import Course
+from navigator.types import CameraFrame, PolarHistogram, Pose2D
+
+
+class SimulatedCameras:
+    """Cameras + vision pipeline for the closed loop (:class:`navigator.sim.runner.VisionSource`)."""
+
+    def __init__(
+        self,
+        course: Course,
+        config: NavigatorConfig,
+        seed: int,
+        params: RenderParams | None = None,
+    ) -> None:
+        render_params = params if params is not None else RenderParams()
+        cameras = rig_from_params(config.cameras)
+        texture = GroundTexture(course, render_params, seed)
+        self.renderers = [
+            CourseRenderer(course, camera, render_params, seed, texture) for camera in cameras
+        ]
+        self.front = VisionFrontEnd(config)
+        # Glare spots are drawn per frame from this stream: seeded, so runs repeat exactly.
+        self.rng = np.random.default_rng(seed).spawn(2)[1]
+        self.last: VisionOutput | None = None
+
+    def frames(self, pose: Pose2D, stamp: float) -> list[CameraFrame]:
+        """Both cameras' frames at ``pose``."""
+        return [
+            CameraFrame(stamp, r.camera.camera_id, r.render(pose, stamp, self.rng))
+            for r in self.renderers
+        ]
+
+    def histogram(self, pose: Pose2D, stamp: float) -> PolarHistogram | None:
+        """The vision histogram of the frames at ``pose``; None when no camera was usable."""
+        self.last = self.front.process(self.frames(pose, stamp))
+        return self.last.histogram.histogram if self.last.result.usable else None
+
+    def close(self) -> None:
+        """Stop the vision pipeline's worker threads, if any."""
+        self.front.close()
