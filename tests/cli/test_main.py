@@ -150,7 +150,13 @@ def test_missing_scan_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture
 def test_figures_writes_the_three_pngs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(capsys, "figures", "--out", str(tmp_path))
     assert code == 0
-    for name in ("fig3_laser.png", "fig6_vfh.png", "fig7_passability.png"):
+    for name in (
+        "fig3_laser.png",
+        "fig4_evidence_grid.png",
+        "fig5_grid_sector.png",
+        "fig6_vfh.png",
+        "fig7_passability.png",
+    ):
         assert (tmp_path / name).stat().st_size > 10_000
         assert name in out
 
@@ -200,3 +206,95 @@ def test_decide_cli_on_a_real_carmen_line(
     code, _, err = run(capsys, "decide", "--scan", str(log), "--carmen-line", "686")
     assert code == 2
     assert "686 scans" in err
+
+
+def rendered_frames(tmp_path: Path) -> list[Path]:
+    """PNG frames of both default cameras on the built-in slalom course, 3 m before a barrel."""
+    import cv2  # noqa: PLC0415
+
+    from navigator.config import NavigatorConfig  # noqa: PLC0415
+    from navigator.sim import builtin_course  # noqa: PLC0415
+    from navigator.sim.vision_source import SimulatedCameras  # noqa: PLC0415
+    from navigator.types import Pose2D  # noqa: PLC0415
+
+    cameras = SimulatedCameras(builtin_course("slalom"), NavigatorConfig(), seed=0)
+    paths = []
+    for frame in cameras.frames(Pose2D(7.0, 0.0, 0.0), 0.0):
+        path = tmp_path / f"{frame.camera_id}.png"
+        cv2.imwrite(str(path), frame.image)
+        paths.append(path)
+    return paths
+
+
+def test_decide_fuses_camera_frames(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)  # the laser sees nothing: only the cameras see lines
+    left, right = rendered_frames(tmp_path)
+    code, out, err = run(
+        capsys, "decide", "--scan", str(scan), "--image", str(left), "--image", str(right), "--json"
+    )
+    assert code == 0, err
+    decision = json.loads(out)
+    vision = decision["vision"]
+    assert vision["usable"]
+    assert [c["status"] for c in vision["cameras"]] == ["ok", "ok"]
+    assert max(vision["pod"]) > 0.2  # the lane lines and the barrel
+    assert decision["pod"] == pytest.approx(vision["pod"])  # laser empty: fused = vision
+
+
+def test_decide_with_one_camera_missing_flags_it(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)
+    left, _ = rendered_frames(tmp_path)
+    code, out, _ = run(capsys, "decide", "--scan", str(scan), "--image", str(left))
+    assert code == 0
+    assert "left ok, right missing" in out
+
+
+def test_decide_with_a_black_frame_says_no_usable_evidence(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2  # noqa: PLC0415
+
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)
+    black = tmp_path / "black.png"
+    cv2.imwrite(str(black), np.zeros((480, 640, 3), np.uint8))
+    code, out, _ = run(capsys, "decide", "--scan", str(scan), "--image", str(black))
+    assert code == 0
+    assert "no usable evidence" in out
+
+
+def test_decide_with_a_wrong_size_frame_exits_2(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import cv2  # noqa: PLC0415
+
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)
+    small = tmp_path / "small.png"
+    cv2.imwrite(str(small), np.zeros((100, 120, 3), np.uint8))
+    code, _, err = run(capsys, "decide", "--scan", str(scan), "--image", str(small))
+    assert code == 2
+    assert "left" in err
+
+
+def test_decide_with_a_bad_calibration_file_exits_2(
+    scan_of: ScanOf, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scan = tmp_path / "scan.json"
+    write_scan_json(scan_of(), scan)
+    left, _ = rendered_frames(tmp_path)
+    (tmp_path / "calib.yaml").write_text("image_width: 640\nimage_height: [\n")
+    rig = tmp_path / "rig.yaml"
+    rig.write_text("cameras:\n  left:\n    calibration_file: calib.yaml\n")
+    code, _, err = run(
+        capsys, "decide", "--scan", str(scan), "--camera-config", str(rig), "--image", str(left)
+    )
+    assert code == 2
+    assert "calib.yaml" in err
+    assert len(err.strip().splitlines()) == 1

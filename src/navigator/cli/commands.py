@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from navigator.config import NavigatorConfig, load_config
+from navigator.fusion.vfh import fuse_histograms
 from navigator.pipeline import FusedPipeline, ScanPipeline, VisionOutput
 from navigator.planning.base import PlanResult
 from navigator.record.scan_files import iter_carmen_scans, load_scan
@@ -188,18 +189,48 @@ def builtin_scan(scene: BuiltinScene, config: NavigatorConfig, seed: int = 0) ->
 
 
 def figures(out: Path, *, config_path: Path | None = None) -> int:
-    """``navigator figures``: the paper's figures 3, 6 and 7 on a built-in scene."""
+    """``navigator figures``: the paper's figures 3 to 7 on a built-in scene."""
+    from navigator.sim.vision_source import SimulatedCameras  # noqa: PLC0415 -- renders only here
     from navigator.viz import figures as fig  # noqa: PLC0415 -- matplotlib only when plotting
+    from navigator.viz import vision_figures  # noqa: PLC0415
 
     config = load_config_file(config_path)
     scene = BUILTIN_SCENES[0]
+    course = builtin_course(scene.course)
     scan = builtin_scan(scene, config)
-    decision = ScanPipeline(config).decide(scan)
-    result = decision.result
+    cameras = SimulatedCameras(course, config, seed=0)
+    try:
+        frames = cameras.frames(scene.pose, 0.0)
+        vision = cameras.front.process(frames, keep_masks=True)
+    finally:
+        cameras.close()
+    laser = ScanPipeline(config)
+    laser_histogram = laser.histogrammer.histogram(scan)
+    vision_histogram = vision.histogram.histogram
+    fused = fuse_histograms(laser_histogram, vision_histogram)
+    result = laser.planner.plan(fused)
+    masks = vision.result.masks or {}
+    first = frames[0]
+    sector = int(np.argmax(vision_histogram.values))
     written = [
         fig.save_figure_3(out / "fig3_laser.png", scan, config.vfh.look_ahead),
-        fig.save_figure_6(out / "fig6_vfh.png", decision.laser, None, decision.laser),
-        fig.save_figure_7(out / "fig7_passability.png", result, decision.laser.centres),
+        vision_figures.save_figure_4(
+            out / "fig4_evidence_grid.png",
+            first.image,
+            vision.result.grid,
+            masks.get(first.camera_id),
+            config.laser,
+        ),
+        vision_figures.save_figure_5(
+            out / "fig5_grid_sector.png",
+            vision.result.grid,
+            cameras.front.table,
+            sector,
+            config.laser,
+            config.vfh,
+        ),
+        fig.save_figure_6(out / "fig6_vfh.png", laser_histogram, vision_histogram, fused),
+        fig.save_figure_7(out / "fig7_passability.png", result, fused.centres),
     ]
     print(f"scene: {scene.name} (course '{scene.course}', vehicle at x={scene.pose.x} m)")
     print(f"decision: {describe_decision(result)}")
@@ -274,15 +305,55 @@ def bench_core(
     return 0
 
 
+DEMO_COURSE = ("autonomous", 2)  # a generated IGVC-like course: kind and seed
+
+
 def demo(out: Path) -> int:
-    """``navigator demo``: what ``make demo`` runs."""
+    """``navigator demo``: what ``make demo`` runs: a full-stack run on a generated course."""
+    from navigator.cli.sim_commands import describe_run, simulate, write_run_outputs  # noqa: PLC0415
+    from navigator.sim import generate_course  # noqa: PLC0415
+
     config = NavigatorConfig()
-    pipeline = ScanPipeline(config)
-    print("navigator demo: decisions on built-in scenes (simulated LMS-200 scans)")
-    for scene in BUILTIN_SCENES:
-        result = pipeline.decide(builtin_scan(scene, config)).result
-        print(f"  {scene.name:32s} {describe_decision(result)}")
+    kind, seed = DEMO_COURSE
+    course = generate_course(kind, seed)
+    print(
+        f"navigator demo: driving '{course.name}' ({course.route_length:.0f} m, "
+        f"{len(course.obstacles)} obstacles, {len(course.potholes)} potholes) with both "
+        "cameras and the laser fused, on the simulator ..."
+    )
+    result = simulate(course, config, seed, "alleyway", cameras=True)
+    print(describe_run(result.summary))
+    written = write_run_outputs(result, course, out / "sim")
     print()
     figures(out / "figures")
-    print(f"\noutputs are in {out.resolve()}")
+    print()
+    for path in written:
+        print(f"wrote {path}")
+    print(f"outputs are in {out.resolve()}: the driven path in sim/trajectory.png, the paper's")
+    print("figures 3 to 7 of one decision in figures/")
+    return 0
+
+
+def bench_perception(*, as_json: bool = False, repeats: int = 300) -> int:
+    """``navigator bench perception``: per-stage and full-cycle times, one and two threads."""
+    from navigator.bench.perception import run_perception_bench  # noqa: PLC0415 -- OpenCV-heavy
+
+    if repeats < 1:
+        msg = f"--repeats must be >= 1, got {repeats}"
+        raise InputError(msg)
+    report = run_perception_bench(repeats, 2)
+    if as_json:
+        print(json.dumps(report))
+        return 0
+    print(
+        "perception benchmark: two 640x480 BGR frames + one 361-beam scan -> fused histogram "
+        f"({report['config']['frames']} frames, {repeats} cycles)"
+    )
+    for stage, numbers in report["stages"].items():
+        print(f"  {stage:20s} median {numbers['median_ms']:.3f} ms")
+    for name, numbers in report["cycle"].items():
+        print(
+            f"  full cycle, {name:10s} median {numbers['median_ms']:.3f} ms, "
+            f"p99 {numbers['p99_ms']:.3f} ms"
+        )
     return 0

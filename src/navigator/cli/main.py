@@ -123,6 +123,13 @@ def _add_core_commands(
         )
     )
 
+    perception = bench_sub.add_parser("perception", help="cameras -> fused histogram, per stage")
+    perception.add_argument("--json", action="store_true", help="print the report as JSON")
+    perception.add_argument("--repeats", type=int, default=300, help="timed cycles (default 300)")
+    perception.set_defaults(
+        run=lambda a: commands.bench_perception(as_json=a.json, repeats=a.repeats)
+    )
+
 
 def _add_sim_commands(
     sub: Subparsers[argparse.ArgumentParser], bench_sub: Subparsers[argparse.ArgumentParser]
@@ -138,6 +145,9 @@ def _add_sim_commands(
     simulate.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
     simulate.add_argument("--out", type=Path, help="folder for summary.json and trajectory.png")
     simulate.add_argument("--json", action="store_true", help="print the summary as JSON")
+    simulate.add_argument(
+        "--no-cameras", action="store_true", help="laser only: no rendering, no vision"
+    )
     _add_config(simulate)
     simulate.set_defaults(
         run=lambda a: sim_commands.sim(
@@ -146,6 +156,7 @@ def _add_sim_commands(
             planner=a.planner,
             out=a.out,
             as_json=a.json,
+            cameras=not a.no_cameras,
             config_path=a.config,
         )
     )
@@ -174,6 +185,9 @@ def _add_sim_commands(
     courses.add_argument("--workers", type=int, help="processes (default: one per core)")
     courses.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
     courses.add_argument("--json", action="store_true", help="print the report as JSON")
+    courses.add_argument(
+        "--no-cameras", action="store_true", help="laser only: no rendering, no vision"
+    )
     _add_config(courses)
     courses.set_defaults(
         run=lambda a: sim_commands.bench_courses(
@@ -183,6 +197,7 @@ def _add_sim_commands(
             workers=a.workers,
             planner=a.planner,
             as_json=a.json,
+            cameras=not a.no_cameras,
             config_path=a.config,
         )
     )
@@ -195,7 +210,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         run: Callable[[argparse.Namespace], int] = args.run
         return run(args)
     except INPUT_ERRORS as error:
-        print(f"navigator: error: {error}", file=sys.stderr)
+        # One line, whatever the message (a YAML parser's, say) spans.
+        message = "; ".join(part.strip() for part in str(error).splitlines() if part.strip())
+        print(f"navigator: error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("navigator: interrupted", file=sys.stderr)

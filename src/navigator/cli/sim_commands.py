@@ -25,6 +25,7 @@ from navigator.sim import (
     write_course,
 )
 from navigator.sim.runner import RunResult, run_course
+from navigator.sim.vision_source import SimulatedCameras
 
 DEFAULT_COURSE = "short"
 
@@ -89,6 +90,19 @@ def describe_run(summary: dict[str, Any]) -> str:
     )
 
 
+def simulate(
+    course: Course, config: NavigatorConfig, seed: int, planner: str, cameras: bool
+) -> RunResult:
+    """One run: the full stack (cameras and laser fused), or the laser alone."""
+    if not cameras:
+        return run_course(course, config, seed=seed, planner=planner)
+    rig = SimulatedCameras(course, config, seed)
+    try:
+        return run_course(course, config, seed=seed, planner=planner, vision=rig)
+    finally:
+        rig.close()
+
+
 def sim(
     course_spec: str,
     *,
@@ -96,12 +110,13 @@ def sim(
     planner: str = "alleyway",
     out: Path | None = None,
     as_json: bool = False,
+    cameras: bool = True,
     config_path: Path | None = None,
 ) -> int:
     """``navigator sim``: one closed-loop run on the simulator."""
     config = load_config_file(config_path)
     course = resolve_course(course_spec)
-    result = run_course(course, config, seed=seed, planner=planner)
+    result = simulate(course, config, seed, planner, cameras)
     written = write_run_outputs(result, course, out) if out is not None else []
     if as_json:
         print(json.dumps(result.summary))
@@ -151,12 +166,13 @@ class _Job:
     kind: str
     seed: int
     planner: str
+    cameras: bool
     config: NavigatorConfig
 
 
 def _run_job(job: _Job) -> dict[str, Any]:
     course = generate_course(job.kind, job.seed)
-    return run_course(course, job.config, seed=job.seed, planner=job.planner).summary
+    return simulate(course, job.config, job.seed, job.planner, job.cameras).summary
 
 
 def _progress_bar(done: int, total: int, started: float) -> None:
@@ -179,6 +195,7 @@ def bench_courses(
     workers: int | None = None,
     planner: str = "alleyway",
     as_json: bool = False,
+    cameras: bool = True,
     config_path: Path | None = None,
 ) -> int:
     """``navigator bench courses``: n generated courses in parallel processes."""
@@ -189,7 +206,7 @@ def bench_courses(
         msg = f"unknown course kind {kind!r} (known: {', '.join(generator_kinds())})"
         raise InputError(msg)
     config = load_config_file(config_path)
-    jobs = [_Job(kind, seed + i, planner, config) for i in range(n)]
+    jobs = [_Job(kind, seed + i, planner, cameras, config) for i in range(n)]
     worker_count = workers if workers is not None else min(n, os.cpu_count() or 1)
     if worker_count < 1:
         msg = f"--workers must be >= 1, got {worker_count}"
@@ -204,6 +221,7 @@ def bench_courses(
     sys.stderr.write("\n")
     summaries.sort(key=lambda s: int(s["seed"]))
     report = courses_report(summaries, kind=kind, seed=seed, planner=planner)
+    report["cameras"] = cameras
     report["wall_time_s"] = time.perf_counter() - started
     report["workers"] = worker_count
     if as_json:

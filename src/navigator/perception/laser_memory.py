@@ -17,7 +17,8 @@ import numpy as np
 
 from navigator.types import FloatArray, Pose2D
 
-_KEY_OFFSET = 1 << 24  # cell indices shifted to non-negative (+-839 km at 5 cm) to pack two in an int64
+# Cell indices are shifted to non-negative (+-839 km at 5 cm) to pack two into one int64.
+_KEY_OFFSET = 1 << 24
 
 
 @dataclass(frozen=True, slots=True)

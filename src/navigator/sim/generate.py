@@ -147,6 +147,8 @@ def sample_centreline(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Sample a chain of pieces every ``step`` metres (and at its end), exactly.
 
+    The last interval is between half a step and one and a half steps long.
+
     Returns:
         (points (n, 2), headings (n,) [rad], arc lengths (n,) [m]).
     """
@@ -166,8 +168,12 @@ def sample_centreline(
         x, y, th = x + dx, y + dy, th + dth
     count = math.floor(total / step + 1e-9)
     s = step * np.arange(count + 1)
-    if total - s[-1] > 1e-9:
+    if total - s[-1] > 0.5 * step or count == 0:
         s = np.append(s, total)
+    elif total - s[-1] > 1e-9:
+        # End on the end, but never with a sliver of a last segment: three samples 1 mm
+        # apart (after rounding to 1e-6 m) no longer tell the arc's radius.
+        s[-1] = total
     k = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, len(pieces) - 1)
     ds = s - s0[k]
     kappa = curvature[k]

@@ -18,7 +18,7 @@ from navigator.types import CameraFrame, PolarHistogram, Pose2D
 
 
 class SimulatedCameras:
-    """Cameras + vision pipeline for the closed loop (:class:`navigator.sim.runner.VisionSource`)."""
+    """Cameras and vision pipeline for the loop (a :class:`~navigator.sim.runner.VisionSource`)."""
 
     def __init__(
         self,
