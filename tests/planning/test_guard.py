@@ -1,0 +1,75 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from navigator.config import VehicleParams
+from navigator.planning.guard import GuardParams, first_contact, guarded_command
+from navigator.types import SteeringCommand
+
+VEHICLE = VehicleParams()  # front 0.35 m ahead of the axle, rear 1.00 m behind, 0.95 m wide
+PARAMS = GuardParams()
+
+
+def test_point_ahead_is_reached_when_the_front_gets_there() -> None:
+    points = np.array([[1.39, 0.0]])  # 1 m beyond the front and its 5 cm margin, less 1 cm
+    t = first_contact(points, SteeringCommand(2.0, 0.0), VEHICLE, PARAMS)
+    assert t == pytest.approx(0.5)  # 1 m at 2 m/s, on the 0.1 s grid
+
+
+def test_point_beside_is_missed_going_straight_and_hit_turning_into_it() -> None:
+    beside = np.array([[0.0, 0.475 + 0.10]])  # 10 cm left of the left side, level with the axle
+    assert first_contact(beside, SteeringCommand(1.0, 0.0), VEHICLE, PARAMS) == math.inf
+    # a spin to the right swings the left-rear corner across it
+    assert first_contact(beside, SteeringCommand(0.0, -1.5), VEHICLE, PARAMS) < 1.0
+
+
+def test_nothing_near_means_no_change() -> None:
+    command = SteeringCommand(2.0, 0.3)
+    assert guarded_command(command, np.array([[10.0, 10.0]]), VEHICLE, PARAMS, 1.5) == (
+        command,
+        False,
+    )
+    assert guarded_command(command, np.empty((0, 2)), VEHICLE, PARAMS, 1.5) == (command, False)
+
+
+def test_turning_into_a_barrel_beside_is_replaced_by_a_safe_command() -> None:
+    # a barrel's surface at the front-left corner, as when cutting into a bend too early
+    barrel = 0.3 * np.column_stack(
+        (np.cos(np.linspace(0, 2 * np.pi, 24)), np.sin(np.linspace(0, 2 * np.pi, 24)))
+    )
+    points = barrel + np.array([0.59, 0.85])
+    command = SteeringCommand(1.0, 1.2)
+    safe, changed = guarded_command(command, points, VEHICLE, PARAMS, 1.5)
+    assert changed
+    assert first_contact(points, safe, VEHICLE, PARAMS) == math.inf
+    assert safe.turn_rate < command.turn_rate  # it turns away (or less), not into it
+
+
+def test_boxed_in_stops() -> None:
+    ring = 0.9 * np.column_stack(
+        (np.cos(np.linspace(0, 2 * np.pi, 90)), np.sin(np.linspace(0, 2 * np.pi, 90)))
+    )
+    safe, changed = guarded_command(SteeringCommand(1.0, 0.5), ring, VEHICLE, PARAMS, 1.5)
+    assert changed
+    assert safe == SteeringCommand(0.0, 0.0)
+
+
+@given(
+    st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), max_size=30),
+    st.floats(0.0, 2.5),
+    st.floats(-1.5, 1.5),
+)
+def test_guarded_command_is_safe_or_a_stop(
+    points: list[tuple[float, float]], speed: float, turn: float
+) -> None:
+    array = np.array(points, dtype=np.float64).reshape(-1, 2)
+    safe, _ = guarded_command(SteeringCommand(speed, turn), array, VEHICLE, PARAMS, 1.5)
+    assert (
+        safe == SteeringCommand(0.0, 0.0) or first_contact(array, safe, VEHICLE, PARAMS) == math.inf
+    )
+    assert abs(safe.speed) <= speed + 1e-12
