@@ -270,4 +270,12 @@ def format_courses_table(report: dict[str, Any]) -> str:
         f"  real time       {report['real_time_factor_median']:6.1f}x (median run)",
         "  outcomes        " + ", ".join(f"{k} {v}" for k, v in report["outcomes"].items()),
     ]
+    unfinished = [run for run in report["runs"] if run["outcome"] != "finished"]
+    if unfinished:
+        lines.append("  not finished:")
+        lines.extend(
+            f"    seed {run['seed']:4d}  {run['outcome']:12s} at {run['progress_m']:6.1f} of "
+            f"{run['route_length_m']:6.1f} m  ({run['detail']})"
+            for run in unfinished
+        )
     return "\n".join(lines)

@@ -26,7 +26,10 @@ could hit it before the turn takes effect. So the speed is also capped by the lo
 passability among the sectors whose obstacle lies inside the vehicle's forward corridor
 (lateral offset ``d sin|theta|`` below the vehicle's half width, ``d`` from
 eq. 1 inverted): an obstacle at the threshold straight ahead gives speed 0, and the
-vehicle turns on the spot, as a differentially steered vehicle can (section 2).
+vehicle turns on the spot, as a differentially steered vehicle can (section 2). While the
+corridor is blocked the turn is also pushed away from the blocking sector, by up to the
+full turning rate as its passability falls to 0: otherwise an alley straight ahead past a
+barrel at the front corner would stop the vehicle with nothing to turn it.
 """
 
 from __future__ import annotations
@@ -281,15 +284,25 @@ class AlleywayPlanner:
         alleys = find_alleys(scaled, self.layout.centres, self._centre, steering)
         index, tie = choose_alley(alleys)
         chosen = None if index < 0 else alleys.alley(index, self.layout.centres)
-        corridor = float(np.min(raw, where=pod > self._corridor_pod, initial=1.0))
+        in_corridor = pod > self._corridor_pod
+        corridor, blocker = 1.0, 0.0
+        if in_corridor.any():
+            corridor = float(raw[in_corridor].min())
+            # Which side blocks: the blockage-weighted bearing of the corridor's sectors
+            # (a sum, so that a mirrored scene gives the mirrored side exactly).
+            blocker = float(np.sum((1.0 - raw[in_corridor]) * self.layout.centres[in_corridor]))
         if chosen is None:
             command = SteeringCommand(0.0, 0.0)
             heading = alley_passability = 0.0
         else:
             heading = chosen.centroid
-            limit = steering.max_turn_rate
-            turn = max(-limit, min(limit, steering.turn_gain * heading))
             alley_passability = float(filtered[chosen.start : chosen.end + 1].sum()) / chosen.width
+            limit = steering.max_turn_rate
+            turn = steering.turn_gain * heading
+            if corridor < alley_passability and abs(blocker) > 1e-9:
+                # Turn away from what blocks the corridor, the harder the closer it is.
+                turn -= math.copysign(limit * (1.0 - corridor / alley_passability), blocker)
+            turn = max(-limit, min(limit, turn))
             passability = min(alley_passability, corridor)
             speed = steering.min_speed + (self._top_speed - steering.min_speed) * passability
             command = SteeringCommand(
