@@ -284,13 +284,7 @@ class AlleywayPlanner:
         alleys = find_alleys(scaled, self.layout.centres, self._centre, steering)
         index, tie = choose_alley(alleys)
         chosen = None if index < 0 else alleys.alley(index, self.layout.centres)
-        in_corridor = pod > self._corridor_pod
-        corridor, blocker = 1.0, 0.0
-        if in_corridor.any():
-            corridor = float(raw[in_corridor].min())
-            # Which side blocks: the blockage-weighted bearing of the corridor's sectors
-            # (a sum, so that a mirrored scene gives the mirrored side exactly).
-            blocker = float(np.sum((1.0 - raw[in_corridor]) * self.layout.centres[in_corridor]))
+        corridor = float(np.min(raw, where=pod > self._corridor_pod, initial=1.0))
         if chosen is None:
             command = SteeringCommand(0.0, 0.0)
             heading = alley_passability = 0.0
@@ -298,11 +292,7 @@ class AlleywayPlanner:
             heading = chosen.centroid
             alley_passability = float(filtered[chosen.start : chosen.end + 1].sum()) / chosen.width
             limit = steering.max_turn_rate
-            turn = steering.turn_gain * heading
-            if corridor < alley_passability and abs(blocker) > 1e-9:
-                # Turn away from what blocks the corridor, the harder the closer it is.
-                turn -= math.copysign(limit * (1.0 - corridor / alley_passability), blocker)
-            turn = max(-limit, min(limit, turn))
+            turn = max(-limit, min(limit, steering.turn_gain * heading))
             passability = min(alley_passability, corridor)
             speed = steering.min_speed + (self._top_speed - steering.min_speed) * passability
             command = SteeringCommand(
