@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import LaserMount, VfhParams
-from navigator.fusion.vfh import SectorLayout, pod_from_distance
+from navigator.fusion.vfh import EDGE_SLACK_RAD, SectorLayout, pod_from_distance
 from navigator.types import (
     BoolArray,
     EvidenceGrid,
@@ -37,9 +37,6 @@ from navigator.types import (
     IntArray,
     PolarHistogram,
 )
-
-# Same slack as the laser's sector table: a cell centre on a sector edge counts in both.
-_EDGE_SLACK_RAD = 1e-9
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,8 +103,8 @@ def grid_sector_table(
     order = np.argsort(reach_bearing, kind="stable")
     sorted_cells = in_reach[order]
     sorted_bearing = reach_bearing[order]
-    lower = layout.centres - layout.half_width - _EDGE_SLACK_RAD
-    upper = layout.centres + layout.half_width + _EDGE_SLACK_RAD
+    lower = layout.centres - layout.half_width - EDGE_SLACK_RAD
+    upper = layout.centres + layout.half_width + EDGE_SLACK_RAD
     starts = np.searchsorted(sorted_bearing, lower, side="left")
     stops = np.searchsorted(sorted_bearing, upper, side="right")
     counts = np.maximum(stops - starts, 0).astype(np.intp)
@@ -190,7 +187,7 @@ def grid_pod_reference(
             if d >= params.look_ahead:
                 continue
             bearing = math.atan2(y - mount.y, x - mount.x)
-            inside = np.abs(bearing - layout.centres) <= layout.half_width + _EDGE_SLACK_RAD
+            inside = np.abs(bearing - layout.centres) <= layout.half_width + EDGE_SLACK_RAD
             value = (
                 params.pod_scale * float(grid.evidence[row, col]) * (1.0 - d / params.look_ahead)
             )

@@ -28,10 +28,10 @@ from navigator.config import LaserMount, VfhParams
 from navigator.jit import compiled
 from navigator.types import FloatArray, IntArray, LaserScan, PolarHistogram
 
-# Beam angles are compared with sector edges with this slack, so that a beam lying exactly
-# on an edge (as every 4th LMS-200 beam does with 2-deg sectors) is counted in both sectors
-# whatever the rounding of angle_min + i * angle_increment.
-_EDGE_SLACK_RAD = 1e-9
+# Beam angles (and grid cell bearings) are compared with sector edges with this slack, so
+# that one lying exactly on an edge (as every 4th LMS-200 beam does with 2-deg sectors) is
+# counted in both sectors whatever the rounding of angle_min + i * angle_increment.
+EDGE_SLACK_RAD = 1e-9
 
 
 def pod_from_distance(
@@ -113,8 +113,8 @@ def laser_sector_table(
     belongs to every sector whose closed interval ``[centre - w/2, centre + w/2]`` holds it.
     """
     beam_angles = mount.yaw + angle_min + angle_increment * np.arange(beam_count)
-    lower = layout.centres - layout.half_width - _EDGE_SLACK_RAD
-    upper = layout.centres + layout.half_width + _EDGE_SLACK_RAD
+    lower = layout.centres - layout.half_width - EDGE_SLACK_RAD
+    upper = layout.centres + layout.half_width + EDGE_SLACK_RAD
     starts = np.searchsorted(beam_angles, lower, side="left").astype(np.intp)
     stops = np.searchsorted(beam_angles, upper, side="right").astype(np.intp)
     starts.setflags(write=False)
