@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import platform
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -264,35 +262,11 @@ def bench_core(
     if repeats < 1:
         msg = f"--repeats must be >= 1, got {repeats}"
         raise InputError(msg)
+    from navigator.bench.core import run_core_bench  # noqa: PLC0415
+
     config = load_config_file(config_path)
     source, scans = _core_bench_scans(config, scans_path)
-    pipeline = ScanPipeline(config)
-    for scan in scans:  # warm-up: tables built, caches filled, code paths touched
-        pipeline.decide(scan)
-    clock = time.perf_counter_ns
-    samples = np.empty(repeats * len(scans))
-    i = 0
-    for _ in range(repeats):
-        for scan in scans:
-            start = clock()
-            pipeline.decide(scan)
-            samples[i] = clock() - start
-            i += 1
-    micros = samples / 1e3
-    report = {
-        "benchmark": "core: scan -> laser VFH -> passability -> alleys -> command",
-        "source": source,
-        "scans": len(scans),
-        "beams": int(scans[0].ranges.size),
-        "samples": int(micros.size),
-        "median_us": float(np.median(micros)),
-        "p99_us": float(np.percentile(micros, 99)),
-        "mean_us": float(micros.mean()),
-        "threads": 1,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "machine": platform.machine(),
-    }
+    report = run_core_bench(scans, config, repeats, source)
     if as_json:
         print(json.dumps(report))
     else:
