@@ -73,3 +73,11 @@ def test_guarded_command_is_safe_or_a_stop(
         safe == SteeringCommand(0.0, 0.0) or first_contact(array, safe, VEHICLE, PARAMS) == math.inf
     )
     assert abs(safe.speed) <= speed + 1e-12
+
+
+def test_a_point_grazing_the_margin_does_not_freeze_the_vehicle() -> None:
+    # 3 cm outside the right side, inside the 5 cm margin: driving on straight is fine;
+    # spinning left swings the right-rear part of the body into it
+    graze = np.array([[-0.4, -(0.475 + 0.03)]])
+    assert first_contact(graze, SteeringCommand(1.5, 0.0), VEHICLE, PARAMS) == math.inf
+    assert first_contact(graze, SteeringCommand(0.0, 1.0), VEHICLE, PARAMS) < 1.0

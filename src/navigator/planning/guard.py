@@ -10,7 +10,9 @@ checked before it is sent:
 
 1. The footprint (inflated by ``margin``) is swept along the command's arc (constant speed
    and turning rate) for ``horizon`` seconds, in steps of ``step``, against the obstacle
-   points the laser has seen recently (held, motion-compensated, by the manager).
+   points the laser has seen recently (held, motion-compensated, by the manager). A point
+   already inside the margin (the vehicle passing close beside a barrel) counts only if the
+   motion brings it onto the footprint itself.
 2. If the command touches nothing it is sent as it is. Otherwise the guard looks for the
    safe candidate nearest to it: turning rates spread over the vehicle's range, each at
    the command's speed and at 1/2, 1/4 and 0 of it; the nearest is the one that keeps the
@@ -28,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import VehicleParams
-from navigator.types import FloatArray, SteeringCommand
+from navigator.types import BoolArray, FloatArray, SteeringCommand
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,13 +68,24 @@ def first_contact(
     dy = points[None, :, 1] - y[:, None]
     along = c * dx + s * dy  # points in the footprint's frame at each step
     across = -s * dx + c * dy
-    m = params.margin
-    front = vehicle.axle_to_front + m
-    rear = vehicle.length - vehicle.axle_to_front + m
-    half = vehicle.width / 2.0 + m
-    inside = (along <= front) & (along >= -rear) & (np.abs(across) <= half)
+    inside = _in_footprint(along, across, vehicle, params.margin)
+    # A point already within the margin now (passing close beside a barrel) must not
+    # freeze the vehicle: it blocks only if the motion would bring it onto the footprint.
+    grazing = inside[0]
+    if grazing.any():
+        inside[:, grazing] = _in_footprint(along[:, grazing], across[:, grazing], vehicle, 0.0)
     hits = np.flatnonzero(inside.any(axis=1))
     return float(t[hits[0]]) if hits.size else float("inf")
+
+
+def _in_footprint(
+    along: FloatArray, across: FloatArray, vehicle: VehicleParams, margin: float
+) -> BoolArray:
+    front = vehicle.axle_to_front + margin
+    rear = vehicle.length - vehicle.axle_to_front + margin
+    half = vehicle.width / 2.0 + margin
+    inside: BoolArray = (along <= front) & (along >= -rear) & (np.abs(across) <= half)
+    return inside
 
 
 def guarded_command(
