@@ -111,6 +111,7 @@ class SteeringParams:
     max_turn_rate: float = 1.5  # [rad/s]
     max_speed: float = VehicleParams().max_speed  # [m/s] at passability 1 (capped at the vehicle's)
     min_speed: float = 0.0  # [m/s] speed as the mean passability approaches 0
+    unblock_turn_rate: float = 0.6  # [rad/s] turn on the spot when the corridor stops the vehicle
 
 
 @dataclass(frozen=True, slots=True)

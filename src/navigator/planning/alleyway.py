@@ -284,7 +284,8 @@ class AlleywayPlanner:
         alleys = find_alleys(scaled, self.layout.centres, self._centre, steering)
         index, tie = choose_alley(alleys)
         chosen = None if index < 0 else alleys.alley(index, self.layout.centres)
-        corridor = float(np.min(raw, where=pod > self._corridor_pod, initial=1.0))
+        in_corridor = pod > self._corridor_pod
+        corridor = float(np.min(raw, where=in_corridor, initial=1.0))
         if chosen is None:
             command = SteeringCommand(0.0, 0.0)
             heading = alley_passability = 0.0
@@ -294,6 +295,13 @@ class AlleywayPlanner:
             limit = steering.max_turn_rate
             turn = max(-limit, min(limit, steering.turn_gain * heading))
             passability = min(alley_passability, corridor)
+            if passability <= steering.free_passability and abs(turn) < steering.unblock_turn_rate:
+                # Stopped by something in the corridor, with the alley straight on: turn on
+                # the spot away from it (the blockage-weighted bearing of the corridor's
+                # sectors: a sum, so that a mirrored scene turns the mirrored way).
+                side = float(np.sum((1.0 - raw[in_corridor]) * self.layout.centres[in_corridor]))
+                if abs(side) > 1e-9:
+                    turn = -math.copysign(steering.unblock_turn_rate, side)
             speed = steering.min_speed + (self._top_speed - steering.min_speed) * passability
             command = SteeringCommand(
                 min(speed, self._top_speed) if passability > 0.0 else 0.0, turn
