@@ -93,7 +93,14 @@ def describe_run(summary: dict[str, Any]) -> str:
 def simulate(
     course: Course, config: NavigatorConfig, seed: int, planner: str, cameras: bool
 ) -> RunResult:
-    """One run: the full stack (cameras and laser fused), or the laser alone."""
+    """One run: the full stack (cameras and laser fused), or the laser alone.
+
+    The run uses one core: OpenCV's own worker threads are switched off (on this 2-core
+    machine they made the small per-frame operations slower, not faster).
+    """
+    import cv2  # noqa: PLC0415 -- the simulator's image work only
+
+    cv2.setNumThreads(1)
     if not cameras:
         return run_course(course, config, seed=seed, planner=planner)
     rig = SimulatedCameras(course, config, seed)
