@@ -36,12 +36,8 @@ import numpy as np
 
 from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
-from navigator.perception.laser_memory import (
-    LaserMemory,
-    LaserMemoryParams,
-    points_to_child,
-    points_to_parent,
-)
+from navigator.geometry.frames import base_from_world, world_from_base
+from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
 from navigator.planning import PlanResult, make_planner
 from navigator.planning.guard import GuardParams, guarded_command
@@ -134,8 +130,6 @@ class NavigationManager:
         self.odometry = Odometry(config.odometry)
         self.travelled = 0.0  # [m] odometry path length
         self.memory = LaserMemory(self.params.memory)
-        mount = config.laser
-        self._laser_xy = (mount.x, mount.y, mount.yaw)
 
     # --- run state ---------------------------------------------------------------------
 
@@ -172,15 +166,17 @@ class NavigationManager:
         """Keep the scan's nearby returns, in the odometry frame, for the footprint guard."""
         reach = self.params.memory.reach
         seen = (scan.ranges <= reach) & (scan.ranges >= scan.range_min)
-        x0, y0, yaw0 = self._laser_xy
-        angles = scan.angles()[seen] + yaw0
+        mount = self.config.laser
+        angles = scan.angles()[seen] + mount.yaw
         ranges = scan.ranges[seen]
-        base = np.column_stack((x0 + ranges * np.cos(angles), y0 + ranges * np.sin(angles)))
-        self.memory.add(points_to_parent(self.odometry.pose, base), scan.stamp, self.travelled)
+        base = np.column_stack(
+            (mount.x + ranges * np.cos(angles), mount.y + ranges * np.sin(angles))
+        )
+        self.memory.add(world_from_base(self.odometry.pose, base), scan.stamp, self.travelled)
 
     def guard_points(self) -> FloatArray:
         """The remembered laser points, in ``base_link`` now."""
-        return points_to_child(self.odometry.pose, self.memory.points())
+        return base_from_world(self.odometry.pose, self.memory.points())
 
     def on_vision(self, stamp: float, histogram: PolarHistogram | None) -> None:
         """The vision histogram of the frames taken at ``stamp``; None: no usable evidence."""

@@ -10,9 +10,12 @@ from hypothesis import strategies as st
 from navigator.geometry.frames import (
     OPTICAL2BODY_ROTATION,
     RigidTransform,
+    base_from_world,
     rotation_from_rpy,
     rpy_from_rotation,
+    world_from_base,
 )
+from navigator.types import Pose2D
 
 angles = st.floats(min_value=-math.pi, max_value=math.pi, allow_nan=False)
 small_pitch = st.floats(min_value=-1.5, max_value=1.5, allow_nan=False)
@@ -99,3 +102,18 @@ def test_bad_transforms_are_rejected() -> None:
         RigidTransform(np.eye(3), np.array([0.0, math.nan, 0.0]))
     with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
         RigidTransform.identity().apply([1.0, 2.0])
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    x=st.floats(-50, 50),
+    y=st.floats(-50, 50),
+    yaw=st.floats(-4, 4),
+    px=st.floats(-50, 50),
+    py=st.floats(-50, 50),
+)
+def test_planar_frames_round_trip(x: float, y: float, yaw: float, px: float, py: float) -> None:
+    pose = Pose2D(x, y, yaw)
+    point = np.array([[px, py]])
+    assert world_from_base(pose, base_from_world(pose, point)) == pytest.approx(point, abs=1e-9)
+    assert np.hypot(*base_from_world(pose, point)[0]) == pytest.approx(math.hypot(px - x, py - y))

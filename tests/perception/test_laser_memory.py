@@ -1,17 +1,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
-from navigator.perception.laser_memory import (
-    LaserMemory,
-    LaserMemoryParams,
-    points_to_child,
-    points_to_parent,
-)
-from navigator.types import Pose2D
+from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 
 
 def test_points_land_on_cell_centres_once_per_cell() -> None:
@@ -38,17 +29,3 @@ def test_a_cell_seen_again_is_kept_longer() -> None:
     memory.add(np.array([[5.0, 0.0]]), 1.0, 0.9)
     memory.add(np.empty((0, 2)), 2.0, 1.5)
     assert len(memory) == 1
-
-
-@given(
-    st.floats(-50, 50),
-    st.floats(-50, 50),
-    st.floats(-3.2, 3.2),
-    st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10)), min_size=1, max_size=10),
-)
-def test_frame_round_trip(
-    x: float, y: float, yaw: float, points: list[tuple[float, float]]
-) -> None:
-    pose = Pose2D(x, y, yaw)
-    array = np.array(points)
-    assert points_to_child(pose, points_to_parent(pose, array)) == pytest.approx(array, abs=1e-9)

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from navigator.config import CameraMount, CameraParams, CameraRigParams, GridParams, VisionParams
 from navigator.geometry.camera import PinholeCamera, camera_from_params, rig_from_params
+from navigator.geometry.frames import world_from_base
 from navigator.perception.vision import VisionPipeline, segment
 from navigator.sim.camera import (
     CourseRenderer,
@@ -45,13 +46,6 @@ def rig() -> tuple[PinholeCamera, ...]:
 @pytest.fixture(scope="module")
 def left(rig: tuple[PinholeCamera, ...]) -> PinholeCamera:
     return rig[0]
-
-
-def base_to_world(pose: Pose2D, points: FloatArray) -> FloatArray:
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    return np.column_stack(
-        (pose.x + c * points[:, 0] - s * points[:, 1], pose.y + s * points[:, 0] + c * points[:, 1])
-    )
 
 
 def pixel_at(image: UInt8Array, camera: PinholeCamera, ground_xy: tuple[float, float]) -> IntArray:
@@ -194,7 +188,7 @@ def test_a_painted_line_is_where_the_camera_model_says(
 ) -> None:
     pose = Pose2D(12.0, -3.0, 0.7)
     # a line 1.0 m to the left of the vehicle, running straight ahead, given in the world
-    line = base_to_world(pose, np.array([[-1.0, 1.0], [10.0, 1.0]]))
+    line = world_from_base(pose, np.array([[-1.0, 1.0], [10.0, 1.0]]))
     scene = course(lines=(tuple(map(tuple, line)),))
     params = dataclasses.replace(PLAIN, draw_downsample=downsample)
     image = CourseRenderer(scene, left, params, seed=1).render(pose, 0.0)
@@ -214,7 +208,7 @@ def test_a_line_through_a_distorting_lens_is_where_the_camera_model_says() -> No
     pose = Pose2D(3.0, 4.0, -0.4)
     points = np.array([[0.0, y] for y in np.linspace(-3.0, 3.0, 2)])
     # a line across the view 3 m ahead: straight on the ground, bent by the lens
-    line = base_to_world(pose, points + np.array([3.0, 0.0]))
+    line = world_from_base(pose, points + np.array([3.0, 0.0]))
     scene = course(lines=(tuple(map(tuple, line)),))
     image = CourseRenderer(scene, camera, PLAIN, seed=1).render(pose, 0.0)
     for y in (-1.2, -0.6, 0.0, 0.6, 1.2):
@@ -427,7 +421,7 @@ def vision() -> VisionPipeline:
 def test_vision_finds_the_line_where_the_camera_model_puts_it(vision: VisionPipeline) -> None:
     pose = Pose2D(20.0, 5.0, 0.4)
     lateral = 1.23  # [m] left of base_link
-    line = base_to_world(pose, np.array([[-2.0, lateral], [12.0, lateral]]))
+    line = world_from_base(pose, np.array([[-2.0, lateral], [12.0, lateral]]))
     scene = course(lines=(tuple(map(tuple, line)),))
     rig = RigRenderer(scene, vision.cameras, RenderParams(), seed=3)
     grid = vision.process(rig.frames(pose, 0.0)).grid
@@ -448,7 +442,7 @@ def test_vision_finds_the_line_where_the_camera_model_puts_it(vision: VisionPipe
 def test_vision_sees_a_barrel_at_its_position(vision: VisionPipeline) -> None:
     pose = Pose2D(-4.0, 8.0, -0.3)
     barrel_base = np.array([[3.0, -0.5]])
-    bx, by = base_to_world(pose, barrel_base)[0]
+    bx, by = world_from_base(pose, barrel_base)[0]
     scene = course(obstacles=(Barrel(float(bx), float(by), 0.3, 0.95),))
     grid = vision.process(
         RigRenderer(scene, vision.cameras, RenderParams(), seed=3).frames(pose, 0.0)

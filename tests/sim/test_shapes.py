@@ -20,8 +20,6 @@ from navigator.sim.shapes import (
     footprint_box_gap,
     footprint_circle_gap,
     footprint_point_gap,
-    to_base,
-    to_world,
 )
 from navigator.types import FloatArray, Pose2D
 
@@ -85,21 +83,6 @@ def test_solids_split_obstacles_into_circles_and_boxes() -> None:
     assert solids.boxes[2] == pytest.approx([3.0, -1.0, 0.2, 0.1, 0.5, 0.3])
     assert solids.box_bound[2] == pytest.approx(math.hypot(0.2, 0.1))
     assert not solids.circles.flags.writeable
-
-
-@settings(max_examples=50, deadline=None)
-@given(
-    x=st.floats(-50, 50),
-    y=st.floats(-50, 50),
-    yaw=st.floats(-4, 4),
-    px=st.floats(-50, 50),
-    py=st.floats(-50, 50),
-)
-def test_frames_round_trip(x: float, y: float, yaw: float, px: float, py: float) -> None:
-    pose = Pose2D(x, y, yaw)
-    point = np.array([[px, py]])
-    assert to_world(pose, to_base(pose, point)) == pytest.approx(point, abs=1e-9)
-    assert np.hypot(*(to_base(pose, point) - 0.0)[0]) == pytest.approx(math.hypot(px - x, py - y))
 
 
 @settings(max_examples=60, deadline=None)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from navigator.types import FloatArray
+from navigator.types import FloatArray, Pose2D
 
 # The ROS optical frame (z forward, x right, y down) in the body frame of the same camera
 # (x forward, y left, z up): the URDF joint rpy = (-pi/2, 0, -pi/2) of every ``*_optical``
@@ -121,3 +121,22 @@ class RigidTransform:
         matrix[:3, :3] = self.rotation
         matrix[:3, 3] = self.translation
         return matrix
+
+
+def world_from_base(pose: Pose2D, points: FloatArray) -> FloatArray:
+    """Planar points (..., 2) given in the frame at ``pose``, in the frame ``pose`` is given in.
+
+    "world" and "base" stand for any parent frame and the frame at ``pose`` in it: odometry
+    and base_link for the laser memory, the course's world and base_link in the simulator.
+    """
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    x, y = points[..., 0], points[..., 1]
+    return np.stack((pose.x + c * x - s * y, pose.y + s * x + c * y), axis=-1)
+
+
+def base_from_world(pose: Pose2D, points: FloatArray) -> FloatArray:
+    """Planar points (..., 2) given in the parent frame, in the frame at ``pose``."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx = points[..., 0] - pose.x
+    dy = points[..., 1] - pose.y
+    return np.stack((c * dx + s * dy, -s * dx + c * dy), axis=-1)

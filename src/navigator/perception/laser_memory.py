@@ -10,12 +10,11 @@ memory while a stopped vehicle turns on the spot.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from navigator.types import FloatArray, Pose2D
+from navigator.types import FloatArray
 
 # Cell indices are shifted to non-negative (+-839 km at 5 cm) to pack two into one int64.
 _KEY_OFFSET = 1 << 24
@@ -66,18 +65,3 @@ class LaserMemory:
         ix = (self._keys >> 32) - _KEY_OFFSET
         iy = (self._keys & 0xFFFFFFFF) - _KEY_OFFSET
         return np.column_stack(((ix + 0.5) * cell, (iy + 0.5) * cell))
-
-
-def points_to_parent(pose: Pose2D, points: FloatArray) -> FloatArray:
-    """Points given in the frame at ``pose`` -> in the frame ``pose`` is given in."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    return np.column_stack(
-        (pose.x + c * points[:, 0] - s * points[:, 1], pose.y + s * points[:, 0] + c * points[:, 1])
-    )
-
-
-def points_to_child(pose: Pose2D, points: FloatArray) -> FloatArray:
-    """Points given in the parent frame -> in the frame at ``pose``."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    dx, dy = points[:, 0] - pose.x, points[:, 1] - pose.y
-    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))

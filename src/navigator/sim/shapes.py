@@ -161,21 +161,6 @@ class Footprint:
         )
 
 
-def to_base(pose: Pose2D, points: FloatArray) -> FloatArray:
-    """World points (..., 2) expressed in the frame ``pose`` (``base_from_world``)."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    dx = points[..., 0] - pose.x
-    dy = points[..., 1] - pose.y
-    return np.stack((c * dx + s * dy, -s * dx + c * dy), axis=-1)
-
-
-def to_world(pose: Pose2D, points: FloatArray) -> FloatArray:
-    """Points (..., 2) given in the frame ``pose``, expressed in the world (``world_from_base``)."""
-    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-    x, y = points[..., 0], points[..., 1]
-    return np.stack((pose.x + c * x - s * y, pose.y + s * x + c * y), axis=-1)
-
-
 def footprint_point_gap(footprint: Footprint, pose: Pose2D, x: float, y: float) -> float:
     """Distance [m] from the footprint at ``pose`` to the world point (x, y); 0 inside."""
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
