@@ -12,12 +12,11 @@ from typing import Any
 import numpy as np
 
 from navigator.config import NavigatorConfig, load_config
-from navigator.fusion.vfh import fuse_histograms
 from navigator.pipeline import FusedPipeline, ScanPipeline, VisionOutput
 from navigator.planning.base import PlanResult
 from navigator.record.scan_files import iter_carmen_scans, load_scan
 from navigator.sim import SimulatedLms200, builtin_course
-from navigator.types import CameraFrame, LaserScan, Pose2D
+from navigator.types import CameraFrame, LaserScan, PolarHistogram, Pose2D
 
 # Where a developer's clone finds the real recorded data (ARCHITECTURE: ../shared/data).
 DEFAULT_REAL_SCANS = Path("../shared/data/laser/csail-robotlaser1/csail.log")
@@ -194,19 +193,19 @@ def figures(out: Path, *, config_path: Path | None = None) -> int:
 
     config = load_config_file(config_path)
     scene = BUILTIN_SCENES[0]
-    course = builtin_course(scene.course)
     scan = builtin_scan(scene, config)
-    cameras = SimulatedCameras(course, config, seed=0)
+    cameras = SimulatedCameras(builtin_course(scene.course), config, seed=0)
     try:
         frames = cameras.frames(scene.pose, 0.0)
-        vision = cameras.front.process(frames, keep_masks=True)
     finally:
         cameras.close()
-    laser = ScanPipeline(config)
-    laser_histogram = laser.histogrammer.histogram(scan)
+    pipeline = FusedPipeline(config)
+    decision = pipeline.decide(scan, frames, keep_masks=True)
+    vision = decision.vision
+    assert vision is not None  # frames were given
+    laser_histogram, result = decision.laser, decision.result
     vision_histogram = vision.histogram.histogram
-    fused = fuse_histograms(laser_histogram, vision_histogram)
-    result = laser.planner.plan(fused)
+    fused = PolarHistogram(laser_histogram.centres, result.pod)
     masks = vision.result.masks or {}
     first = frames[0]
     sector = int(np.argmax(vision_histogram.values))
@@ -222,7 +221,7 @@ def figures(out: Path, *, config_path: Path | None = None) -> int:
         vision_figures.save_figure_5(
             out / "fig5_grid_sector.png",
             vision.result.grid,
-            cameras.front.table,
+            pipeline.vision.table,
             sector,
             config.laser,
             config.vfh,

@@ -70,6 +70,12 @@ class RunResult:
     detail: str
 
 
+def sensor_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The run's independent random streams, spawned from its seed: (laser, cameras)."""
+    laser, cameras = np.random.default_rng(seed).spawn(2)
+    return laser, cameras
+
+
 def run_course(
     course: Course,
     config: NavigatorConfig,
@@ -115,7 +121,7 @@ class ClosedLoop:
         self.planner = planner
         self.p = params if params is not None else SimParams()
         self.vision = vision
-        self.laser_rng = np.random.default_rng(seed).spawn(1)[0]
+        self.laser_rng, _ = sensor_rngs(seed)
         self.lidar = SimulatedLms200(course, config.laser)
         self.manager = NavigationManager(
             config, planner, manager_params, expect_cameras=vision is not None

@@ -7,13 +7,12 @@ Each camera of the configured rig gets a :class:`~navigator.sim.camera.CourseRen
 
 from __future__ import annotations
 
-import numpy as np
-
 from navigator.config import NavigatorConfig
 from navigator.geometry.camera import rig_from_params
 from navigator.pipeline import VisionFrontEnd, VisionOutput
 from navigator.sim.camera import CourseRenderer, GroundTexture, RenderParams
 from navigator.sim.course import Course
+from navigator.sim.runner import sensor_rngs
 from navigator.types import CameraFrame, PolarHistogram, Pose2D
 
 
@@ -35,7 +34,7 @@ class SimulatedCameras:
         ]
         self.front = VisionFrontEnd(config)
         # Glare spots are drawn per frame from this stream: seeded, so runs repeat exactly.
-        self.rng = np.random.default_rng(seed).spawn(2)[1]
+        _, self.rng = sensor_rngs(seed)
         self.last: VisionOutput | None = None
 
     def frames(self, pose: Pose2D, stamp: float) -> list[CameraFrame]:
