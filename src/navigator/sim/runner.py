@@ -29,11 +29,12 @@ import numpy as np
 from navigator.config import NavigatorConfig
 from navigator.control.motor import MotorController
 from navigator.manager import ManagerParams, NavigationManager
+from navigator.record.recorder import Recorders, VisionSample
 from navigator.sim.course import Course
 from navigator.sim.judge import Judge, Outcome
 from navigator.sim.lidar import SimulatedLms200
 from navigator.sim.vehicle import DiffDrivePlant, MotorPlantParams
-from navigator.types import FloatArray, LaserScan, PolarHistogram, Pose2D, SteeringCommand
+from navigator.types import FloatArray, LaserScan, Pose2D, SteeringCommand
 
 SUMMARY_FORMAT = "navigator-summary/1"
 
@@ -55,8 +56,8 @@ class SimParams:
 class VisionSource(Protocol):
     """The camera half of the loop: frames at a pose -> a vision histogram (or None)."""
 
-    def histogram(self, pose: Pose2D, stamp: float) -> PolarHistogram | None:
-        """Take both cameras' frames at ``pose`` and return their vision histogram."""
+    def sample(self, pose: Pose2D, stamp: float) -> VisionSample:
+        """Take both cameras' frames at ``pose`` and run the vision pipeline on them."""
         ...
 
 
@@ -86,6 +87,7 @@ def run_course(
     params: SimParams | None = None,
     manager_params: ManagerParams | None = None,
     progress: Callable[[float, float], None] | None = None,
+    recorders: Recorders = (),
 ) -> RunResult:
     """Drive ``course`` closed-loop until the judge ends the run.
 
@@ -98,9 +100,15 @@ def run_course(
         params: rates and latencies.
         manager_params: the manager's staleness rules.
         progress: called now and then with (simulated time, progress along the route).
+        recorders: told every sample and decision as it reaches the manager (logs, live
+            views); each is closed when the run ends, however it ends.
     """
-    loop = ClosedLoop(course, config, seed, planner, vision, params, manager_params)
-    return loop.run(progress)
+    loop = ClosedLoop(course, config, seed, planner, vision, params, manager_params, recorders)
+    try:
+        return loop.run(progress)
+    finally:
+        for recorder in recorders:
+            recorder.close()
 
 
 class ClosedLoop:
@@ -115,8 +123,10 @@ class ClosedLoop:
         vision: VisionSource | None,
         params: SimParams | None,
         manager_params: ManagerParams | None,
+        recorders: Recorders = (),
     ) -> None:
         self.course = course
+        self.recorders = recorders
         self.seed = seed
         self.planner = planner
         self.p = params if params is not None else SimParams()
@@ -133,7 +143,7 @@ class ClosedLoop:
         self.motor = MotorController(config.vehicle, config.pid, config.odometry, self.p.watchdog)
         self.judge = Judge(course, config.vehicle)
         self.scans: deque[tuple[float, LaserScan]] = deque()  # (arrival, scan)
-        self.visions: deque[tuple[float, float, PolarHistogram | None]] = deque()
+        self.visions: deque[tuple[float, VisionSample]] = deque()  # (arrival, sample)
         self.commands: deque[tuple[float, SteeringCommand]] = deque()  # (arrival, command)
         self.n_scans = self.n_frames = 0
         self.cycle_times: list[float] = []
@@ -154,17 +164,19 @@ class ClosedLoop:
         while self.n_frames / p.camera_rate <= t + _EPS:
             stamp = self.n_frames / p.camera_rate
             began = time.perf_counter()
-            histogram = self.vision.histogram(self.plant.pose, stamp)
+            sample = self.vision.sample(self.plant.pose, stamp)
             self.vision_times.append(time.perf_counter() - began)
-            self.visions.append((stamp + p.camera_latency, stamp, histogram))
+            self.visions.append((stamp + p.camera_latency, sample))
             self.n_frames += 1
 
     def _navigate(self, t: float) -> None:
         """Deliver what has arrived by ``t``; each scan triggers one navigation cycle."""
         manager = self.manager
         while self.visions and self.visions[0][0] <= t + _EPS:
-            _, stamp, histogram = self.visions.popleft()
-            manager.on_vision(stamp, histogram)
+            _, sample = self.visions.popleft()
+            manager.on_vision(sample.stamp, sample.histogram)
+            for recorder in self.recorders:
+                recorder.on_vision(t, sample)
         while self.scans and self.scans[0][0] <= t + _EPS:
             _, scan = self.scans.popleft()
             began = time.perf_counter()
@@ -172,6 +184,9 @@ class ClosedLoop:
             cycle = manager.cycle(t)
             self.cycle_times.append(time.perf_counter() - began)
             self.commands.append((t + self.p.link_latency, cycle.command))
+            for recorder in self.recorders:
+                recorder.on_scan(t, scan)
+                recorder.on_cycle(cycle, manager.odometry.pose)
         while self.commands and self.commands[0][0] <= t + _EPS:
             _, command = self.commands.popleft()
             self.motor.command(command, t)
@@ -190,6 +205,8 @@ class ClosedLoop:
             self._sense(t)
             encoders = plant.encoders(t)
             self.manager.on_encoders(encoders)
+            for recorder in self.recorders:
+                recorder.on_encoders(t, encoders)
             self._navigate(t)
             output = self.motor.step(t, encoders)
             before = plant.pose
@@ -200,6 +217,8 @@ class ClosedLoop:
             self.path_length += math.hypot(pose.x - before.x, pose.y - before.y)
             if step % self.p.trajectory_every == 0:
                 self.rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
+                for recorder in self.recorders:
+                    recorder.on_truth(t, pose, plant.twist.linear)
             outcome = self.judge.step(t, pose)
             if progress is not None and step % 500 == 0:
                 progress(t, self.judge.progress_m)

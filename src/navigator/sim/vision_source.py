@@ -10,10 +10,11 @@ from __future__ import annotations
 from navigator.config import NavigatorConfig
 from navigator.geometry.camera import rig_from_params
 from navigator.pipeline import VisionFrontEnd, VisionOutput
+from navigator.record.recorder import VisionSample
 from navigator.sim.camera import CourseRenderer, GroundTexture, RenderParams
 from navigator.sim.course import Course
 from navigator.sim.runner import sensor_rngs
-from navigator.types import CameraFrame, PolarHistogram, Pose2D
+from navigator.types import CameraFrame, Pose2D
 
 
 class SimulatedCameras:
@@ -44,10 +45,12 @@ class SimulatedCameras:
             for r in self.renderers
         ]
 
-    def histogram(self, pose: Pose2D, stamp: float) -> PolarHistogram | None:
-        """The vision histogram of the frames at ``pose``; None when no camera was usable."""
-        self.last = self.front.process(self.frames(pose, stamp))
-        return self.last.histogram.histogram if self.last.result.usable else None
+    def sample(self, pose: Pose2D, stamp: float) -> VisionSample:
+        """The frames at ``pose`` and their vision histogram (None when no camera was usable)."""
+        frames = tuple(self.frames(pose, stamp))
+        self.last = self.front.process(frames)
+        histogram = self.last.histogram.histogram if self.last.result.usable else None
+        return VisionSample(stamp, frames, histogram, self.last)
 
     def close(self) -> None:
         """Stop the vision pipeline's worker threads, if any."""

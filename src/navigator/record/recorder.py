@@ -1,0 +1,89 @@
+"""What a run loop tells its recorders: the manager's inputs and decisions, as they happen.
+
+A recorder (the MCAP log, the Rerun live view) sees every sample at the moment it reaches
+the Navigation Manager, in the order it reaches it, and every cycle's result. Feeding the
+same events to a fresh manager in the same order reproduces the run's decisions exactly,
+which is what ``navigator replay`` does.
+
+Recorders do their own I/O; the loops that call them (the simulator and ``navigator run``)
+only call. This module holds the protocol and a no-op base; it does no I/O itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+from navigator.types import CameraFrame, EncoderReading, LaserScan, PolarHistogram, Pose2D
+
+if TYPE_CHECKING:
+    from navigator.manager import CycleResult
+    from navigator.pipeline import VisionOutput
+
+
+@dataclass(frozen=True, slots=True)
+class VisionSample:
+    """One frame set from the cameras and what the vision pipeline made of it.
+
+    ``stamp`` is when the frames were taken; ``histogram`` is None when no camera was usable
+    (the manager then treats the cameras as stale).
+    """
+
+    stamp: float
+    frames: tuple[CameraFrame, ...]
+    histogram: PolarHistogram | None
+    output: VisionOutput | None  # the grid and camera reports, for live views and figures
+
+
+class RunRecorder(Protocol):
+    """Receives a run's events; ``now`` is the manager's clock when the event reached it."""
+
+    def on_scan(self, now: float, scan: LaserScan) -> None:
+        """A laser scan reached the manager."""
+        ...
+
+    def on_vision(self, now: float, sample: VisionSample) -> None:
+        """A vision result reached the manager."""
+        ...
+
+    def on_encoders(self, now: float, reading: EncoderReading) -> None:
+        """Encoder counts reached the manager."""
+        ...
+
+    def on_cycle(self, cycle: CycleResult, odometry: Pose2D) -> None:
+        """A navigation cycle decided (``odometry``: the manager's dead-reckoned pose)."""
+        ...
+
+    def on_truth(self, now: float, pose: Pose2D, speed: float) -> None:
+        """The true pose (the simulator only; a real vehicle never calls this)."""
+        ...
+
+    def close(self) -> None:
+        """The run ended: flush and release everything."""
+        ...
+
+
+class NullRecorder:
+    """A recorder that ignores everything: subclass it and override what you need."""
+
+    def on_scan(self, now: float, scan: LaserScan) -> None:
+        """Ignore a scan."""
+
+    def on_vision(self, now: float, sample: VisionSample) -> None:
+        """Ignore a vision result."""
+
+    def on_encoders(self, now: float, reading: EncoderReading) -> None:
+        """Ignore encoder counts."""
+
+    def on_cycle(self, cycle: CycleResult, odometry: Pose2D) -> None:
+        """Ignore a cycle."""
+
+    def on_truth(self, now: float, pose: Pose2D, speed: float) -> None:
+        """Ignore the true pose."""
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+Recorders = Sequence[RunRecorder]
