@@ -256,6 +256,9 @@ class SimulatedLms200:
             # inf + noise stays inf: no-returns need no mask.
             ranges = np.maximum(ranges + rng.normal(0.0, p.range_noise, p.beam_count), p.range_min)
             ranges[ranges > p.range_max] = math.inf
+        # As the scanner reports them (whole millimetres in mm mode), and held in float32 as
+        # sensor_msgs/LaserScan holds them: a logged scan then replays bit for bit.
+        ranges = (np.round(ranges * 1000.0) / 1000.0).astype(np.float32).astype(np.float64)
         return LaserScan(
             angle_min=p.angle_min,
             angle_increment=p.angle_increment,
