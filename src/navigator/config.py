@@ -298,6 +298,15 @@ def load_config(path: Path) -> NavigatorConfig:
         ConfigError: the file is missing, is not YAML, names an unknown key, or gives a
             value of the wrong type; the message names the file and the line.
     """
+    return load_overrides(path, NavigatorConfig())
+
+
+def load_overrides(path: Path, default: T) -> T:
+    """Read a YAML file of overrides onto ``default``, any (nested) frozen dataclass.
+
+    Raises:
+        ConfigError: as :func:`load_config`.
+    """
     import yaml  # noqa: PLC0415 -- kept out of the pure core's import graph (module docstring)
 
     try:
@@ -311,8 +320,8 @@ def load_config(path: Path) -> NavigatorConfig:
         msg = f"{path}: not valid YAML: {error}"
         raise ConfigError(msg) from error
     if node is None:
-        return NavigatorConfig()
-    return _build_from_node(NavigatorConfig(), node, path, "")
+        return default
+    return _build_from_node(default, node, path, "")
 
 
 def _build_from_node(default: T, node: yaml.Node, path: Path, prefix: str) -> T:
