@@ -1,6 +1,8 @@
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -8,7 +10,7 @@ import pytest
 from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import sector_layout
 from navigator.manager import ManagerParams, NavigationManager, RunState
-from navigator.types import EncoderReading, LaserScan, PolarHistogram
+from navigator.types import EncoderReading, LaserScan, PolarHistogram, SteeringCommand
 
 CONFIG = NavigatorConfig()
 CENTRES = sector_layout(CONFIG.vfh).centres
@@ -100,3 +102,136 @@ def test_no_laser_at_all_stops() -> None:
     manager = running(expect_cameras=False)
     manager.on_encoders(EncoderReading(0.0, 0, 0))
     assert "laser stale" in manager.cycle(0.0).note
+
+
+# --- leader mode -------------------------------------------------------------------------
+
+PERIOD = 1.0 / 37.5  # [s] LMS-200 scans
+LASER_X = CONFIG.laser.x  # the laser sits this far ahead of base_link's origin
+
+
+def barrel_scan(
+    scan_of: Callable[..., LaserScan], stamp: float, *centres: tuple[float, float, float]
+) -> LaserScan:
+    """An exact scan of circles given by their centre in base_link and radius."""
+    circles = [(x - LASER_X, y, r) for x, y, r in centres]
+    return dataclasses.replace(scan_of(circles=circles), stamp=stamp)
+
+
+def leading(
+    scan_of: Callable[..., LaserScan], *others: tuple[float, float, float]
+) -> NavigationManager:
+    """A leader-mode manager, standing still, after 1 s of a leader driving away at 1 m/s.
+
+    The leader (a 0.30 m barrel) starts 1.5 m ahead and ends 2.5 m ahead: the whole way it
+    passed through the footprint guard's sweep, its remembered points would stop the vehicle.
+    """
+    manager = NavigationManager(CONFIG, mode="leader", expect_cameras=False)
+    manager.start(0.0)
+    for k in range(38):
+        t = k * PERIOD
+        manager.on_encoders(EncoderReading(t, 0, 0))
+        manager.on_scan(barrel_scan(scan_of, t, (1.5 + t, 0.0, 0.30), *others))
+    return manager
+
+
+def test_leader_mode_follows_the_target_and_its_trail_does_not_block_the_guard(
+    scan_of: Callable[..., LaserScan],
+) -> None:
+    manager = leading(scan_of)
+    now = 37 * PERIOD
+    cycle = manager.cycle(now)
+    target = cycle.target
+    assert target is not None
+    assert not target.lost
+    assert target.distance == pytest.approx(1.5 + now, abs=0.03)
+    assert target.bearing == pytest.approx(0.0, abs=0.01)
+    assert target.estimate is not None
+    assert target.estimate.velocity[0] == pytest.approx(1.0, abs=0.1)
+    # 1 m/s + 1/s x (2.49 - 2.0) m: the leader's speed plus closing the gap
+    assert cycle.command.speed == pytest.approx(1.0 + (1.5 + now - 2.0), abs=0.1)
+    assert not cycle.guarded
+    assert len(manager.memory) == 0  # none of the leader's points were remembered
+    assert cycle.plan is None
+    assert cycle.note.startswith("leader: following")
+
+
+def test_leader_mode_still_guards_against_other_obstacles(
+    scan_of: Callable[..., LaserScan],
+) -> None:
+    # A thin post (too thin to be the target) 1.2 m ahead, in the straight sweep.
+    manager = leading(scan_of, (1.2, -0.3, 0.03))
+    cycle = manager.cycle(37 * PERIOD)
+    assert cycle.target is not None
+    assert not cycle.target.lost
+    assert cycle.guarded
+    assert len(manager.memory) > 0
+    assert "footprint guard" in cycle.note
+
+
+def test_leader_mode_stops_on_stale_laser_or_encoders(
+    scan_of: Callable[..., LaserScan],
+) -> None:
+    manager = leading(scan_of)
+    last = 37 * PERIOD
+    stale_laser = manager.cycle(last + 0.35)
+    assert stale_laser.command.speed == 0.0
+    assert "laser stale" in stale_laser.note
+    assert stale_laser.target is not None  # the track is still reported
+    manager.on_scan(barrel_scan(scan_of, last + 0.35, (1.85 + last, 0.0, 0.30)))
+    stale_encoders = manager.cycle(last + 0.35)
+    assert stale_encoders.command.speed == 0.0
+    assert "encoders stale" in stale_encoders.note
+    manager.stop(last + 0.4)
+    manager.on_encoders(EncoderReading(last + 0.4, 0, 0))
+    assert manager.cycle(last + 0.4).note == "state stopped"
+
+
+def test_leader_mode_stops_without_a_target_and_when_it_is_lost(
+    scan_of: Callable[..., LaserScan],
+) -> None:
+    manager = NavigationManager(CONFIG, mode="leader")
+    manager.start(0.0)
+    manager.on_encoders(EncoderReading(0.0, 0, 0))
+    manager.on_scan(barrel_scan(scan_of, 0.0))  # nothing in view
+    cycle = manager.cycle(0.0)
+    assert cycle.command == SteeringCommand(0.0, 0.0)
+    assert cycle.target is not None
+    assert cycle.target.lost
+    assert cycle.target.estimate is None
+    assert cycle.target.distance == math.inf
+    assert "target lost" in cycle.note
+    manager.on_scan(barrel_scan(scan_of, 0.1, (3.0, 0.2, 0.30)))
+    manager.on_encoders(EncoderReading(0.1, 0, 0))
+    assert manager.cycle(0.1).command.speed > 0.0  # acquired: follows
+    for k in range(1, 45):  # then gone for 1.2 s
+        t = 0.1 + k * PERIOD
+        manager.on_encoders(EncoderReading(t, 0, 0))
+        manager.on_scan(barrel_scan(scan_of, t))
+    t = 0.1 + 44 * PERIOD
+    lost = manager.cycle(t)
+    assert lost.target is not None
+    assert lost.target.lost
+    assert lost.command == SteeringCommand(0.0, 0.0)
+
+
+def test_leader_mode_does_not_use_the_cameras(scan_of: Callable[..., LaserScan]) -> None:
+    manager = NavigationManager(CONFIG, mode="leader", expect_cameras=True)
+    manager.start(0.0)
+    manager.on_encoders(EncoderReading(0.0, 0, 0))
+    manager.on_vision(0.0, PolarHistogram(CENTRES, np.full(91, 0.95)))  # would block all
+    manager.on_scan(barrel_scan(scan_of, 0.0, (4.0, 0.0, 0.30)))
+    cycle = manager.cycle(0.0)
+    assert cycle.vision is None
+    # The target is 4 m ahead at rest: (4 - 2) m x 1/s = 2 m/s, not capped to 1 m/s.
+    assert cycle.command.speed == pytest.approx(2.0, abs=0.05)
+    assert "camera" not in cycle.note
+
+
+def test_autonomous_mode_reports_no_target_and_unknown_modes_are_refused() -> None:
+    manager = running(expect_cameras=False)
+    manager.on_scan(open_scan(0.0))
+    manager.on_encoders(EncoderReading(0.0, 0, 0))
+    assert manager.cycle(0.0).target is None
+    with pytest.raises(ValueError, match="unknown navigation mode 'follow'"):
+        NavigationManager(CONFIG, mode="follow")

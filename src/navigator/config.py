@@ -273,6 +273,54 @@ class VisionParams:
 
 
 @dataclass(frozen=True, slots=True)
+class LeaderParams:
+    """Follow the leader (paper, section 3.2): segmentation, target tracking, the controller.
+
+    See :mod:`navigator.perception.segmentation`, :mod:`navigator.perception.tracking`,
+    :mod:`navigator.planning.leader` and docs/navigation.md, "Follow the leader".
+    """
+
+    # segmentation by the first derivative of range
+    jump: float = 0.20  # [m] |r[i+1] - r[i]| above this between neighbour beams starts a segment
+    # the target: a barrel-sized segment, acquired nearest straight ahead
+    min_width: float = 0.15  # [m] segment chord accepted as the target
+    max_width: float = 1.0
+    acquire_range: float = 6.0  # [m] from base_link, for the first acquisition
+    acquire_half_angle_deg: float = 30.0  # acquisition cone about straight ahead
+    # the constant-velocity Kalman filter and its gate
+    measurement_noise: float = 0.05  # [m] standard deviation of one centre measurement
+    acceleration_noise: float = 1.0  # [m/s^2] standard deviation of the white acceleration
+    gate_sigmas: float = 3.0  # Mahalanobis gate on the innovation ...
+    gate_radius: float = 0.75  # [m] ... and never wider than this
+    max_target_speed: float = 3.0  # [m/s] the velocity estimate is clamped to this
+    lost_timeout: float = 1.0  # [s] without a gated measurement: the target is lost
+    exclusion_margin: float = 0.15  # [m] around the target: not an obstacle for the guard
+    # the controller
+    follow_distance: float = 2.0  # [m] base_link to the target's centre
+    turn_gain: float = 1.5  # [1/s] turning rate per radian of target bearing
+    speed_gain: float = 1.0  # [1/s] speed per metre of distance beyond follow_distance
+    max_speed: float = 2.0  # [m/s] (turning rates are capped by steering.max_turn_rate)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) and value >= 0.0):
+                msg = f"leader.{f.name} must be finite and >= 0, got {value!r}"
+                raise ValueError(msg)
+        positive = ("jump", "max_width", "measurement_noise", "gate_sigmas", "gate_radius")
+        for name in (*positive, "lost_timeout"):
+            if getattr(self, name) <= 0.0:
+                msg = f"leader.{name} must be > 0, got {getattr(self, name)!r}"
+                raise ValueError(msg)
+        if self.min_width > self.max_width:
+            msg = f"leader needs min_width <= max_width, got {self.min_width} > {self.max_width}"
+            raise ValueError(msg)
+        if self.acquire_half_angle_deg > 90.0:
+            msg = f"leader.acquire_half_angle_deg must be <= 90, got {self.acquire_half_angle_deg}"
+            raise ValueError(msg)
+
+
+@dataclass(frozen=True, slots=True)
 class NavigatorConfig:
     """Every parameter of the stack, one section per concern."""
 
@@ -286,6 +334,7 @@ class NavigatorConfig:
     cameras: CameraRigParams = field(default_factory=CameraRigParams)
     grid: GridParams = field(default_factory=GridParams)
     vision: VisionParams = field(default_factory=VisionParams)
+    leader: LeaderParams = field(default_factory=LeaderParams)
 
 
 # --- loading ---------------------------------------------------------------------------

@@ -21,6 +21,29 @@ and ``estop`` (emergency stop, until cleared by a new start). Each transition is
 (``logging`` and :attr:`NavigationManager.transitions`). Outside ``running`` the command is
 always a stop.
 
+Modes (``mode``):
+
+* ``autonomous`` (the default): lanes and obstacles, the fused histogram and the planner,
+  as above.
+* ``leader``: follow the leader (paper, section 3.2). Each scan is cut into segments by the
+  first derivative of range (:mod:`navigator.perception.segmentation`); the target is
+  tracked in the odometry frame by its predicted position
+  (:mod:`navigator.perception.tracking`), the odometry pose of the moment mapping the
+  segments there; each cycle the track, predicted to the cycle's time and brought back to
+  ``base_link``, is followed by :mod:`navigator.planning.leader` (steer toward it, speed to
+  hold ``config.leader.follow_distance``), and a lost target stops the vehicle. The
+  staleness rules for the laser and the encoders and the run states apply unchanged. The
+  cameras are not used: the paper's leader event has no lanes to keep, and the leader is
+  seen by the laser; camera staleness therefore neither caps the speed nor shows in the
+  cycle (its ``vision`` is None). The footprint guard still checks every command against
+  the remembered laser points, but not against the target's own: a moving leader would
+  leave a trail of remembered points along the very path to follow. So the points of a
+  scan within the target's radius plus ``leader.exclusion_margin`` of its estimated centre
+  (and those of the segment taken as the target) are not remembered, and remembered points
+  that close to its current predicted centre are left out of the guard's check. Other
+  obstacles are guarded against as in ``autonomous``. Each cycle reports the track
+  (:class:`TargetReport`) in :attr:`CycleResult.target`.
+
 The manager does no I/O itself: the simulator or the hardware loop feeds it samples and
 sends its commands on.
 """
@@ -39,9 +62,13 @@ from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
 from navigator.geometry.frames import base_from_world, world_from_base
 from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
+from navigator.perception.segmentation import Segment, scan_points, segment_scan
+from navigator.perception.tracking import TargetEstimate, TargetTracker
 from navigator.planning import PlanResult, make_planner
 from navigator.planning.guard import GuardParams, guarded_command
+from navigator.planning.leader import follow_command
 from navigator.types import (
+    BoolArray,
     EncoderReading,
     FloatArray,
     LaserScan,
@@ -59,6 +86,24 @@ class RunState(enum.StrEnum):
     RUNNING = "running"
     STOPPED = "stopped"
     ESTOP = "estop"
+
+
+class Mode(enum.StrEnum):
+    """What the manager drives by (module docstring)."""
+
+    AUTONOMOUS = "autonomous"  # lanes and obstacles: the fused histogram and the planner
+    LEADER = "leader"  # follow the leader: laser segments, the target track
+
+
+@dataclass(frozen=True, slots=True)
+class TargetReport:
+    """The follow-the-leader target as one cycle saw it (leader mode only)."""
+
+    lost: bool  # no target to follow: the vehicle stops
+    estimate: TargetEstimate | None  # odom frame, predicted to the cycle; None: never acquired
+    position_base: tuple[float, float] | None  # [m] its centre in base_link now
+    distance: float  # [m] base_link's origin to its centre; inf without an estimate
+    bearing: float  # [rad] of its centre from base_link, left positive; nan without one
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +143,7 @@ class CycleResult:
     encoder_age: float
     note: str  # why the command is what it is, beyond the planner's own reason
     guarded: bool = False  # the footprint guard changed the planner's command
+    target: TargetReport | None = None  # leader mode: the followed target; None otherwise
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,8 +162,15 @@ class NavigationManager:
         params: ManagerParams | None = None,
         *,
         expect_cameras: bool = True,
+        mode: Mode | str = Mode.AUTONOMOUS,
     ) -> None:
         self.config = config
+        try:
+            self.mode = Mode(mode)
+        except ValueError:
+            known = ", ".join(m.value for m in Mode)
+            msg = f"unknown navigation mode {mode!r} (known: {known})"
+            raise ValueError(msg) from None
         self.params = params if params is not None else ManagerParams()
         self.expect_cameras = expect_cameras
         self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
@@ -130,6 +183,7 @@ class NavigationManager:
         self.odometry = Odometry(config.odometry)
         self.travelled = 0.0  # [m] odometry path length
         self.memory = LaserMemory(self.params.memory)
+        self.tracker = TargetTracker(config.leader)
 
     # --- run state ---------------------------------------------------------------------
 
@@ -159,13 +213,34 @@ class NavigationManager:
         """A laser scan (stamped when it was taken); returns its histogram."""
         histogram = self.histogrammer.histogram(scan)
         self._laser = _Stamped(scan.stamp, histogram)
-        self._remember(scan)
+        seen = (scan.ranges <= self.params.memory.reach) & (scan.ranges >= scan.range_min)
+        if self.mode == Mode.LEADER:
+            seen &= ~self._track(scan)
+        self._remember(scan, seen)
         return histogram
 
-    def _remember(self, scan: LaserScan) -> None:
-        """Keep the scan's nearby returns, in the odometry frame, for the footprint guard."""
-        reach = self.params.memory.reach
-        seen = (scan.ranges <= reach) & (scan.ranges >= scan.range_min)
+    def _track(self, scan: LaserScan) -> BoolArray:
+        """Update the target track with the scan; returns the beams that show the target."""
+        segments = segment_scan(scan, self.config.laser, self.config.leader.jump)
+        taken: Segment | None = self.tracker.update(scan.stamp, segments, self.odometry.pose)
+        target = np.zeros(scan.ranges.size, dtype=np.bool_)
+        if taken is not None:
+            target[taken.first : taken.last + 1] = True
+        estimate = self.tracker.estimate(scan.stamp)
+        if estimate is not None and not estimate.lost:
+            points = world_from_base(self.odometry.pose, scan_points(scan, self.config.laser))
+            target |= self._near_target(points, estimate)
+        return target
+
+    def _near_target(self, points_odom: FloatArray, estimate: TargetEstimate) -> BoolArray:
+        """The points (odom) within the target's radius plus the exclusion margin of it."""
+        reach = estimate.radius + self.config.leader.exclusion_margin
+        offsets = points_odom - np.array(estimate.position)
+        near: BoolArray = np.einsum("ij,ij->i", offsets, offsets) <= reach * reach
+        return near
+
+    def _remember(self, scan: LaserScan, seen: BoolArray) -> None:
+        """Keep the ``seen`` returns, in the odometry frame, for the footprint guard."""
         mount = self.config.laser
         angles = scan.angles()[seen] + mount.yaw
         ranges = scan.ranges[seen]
@@ -174,9 +249,12 @@ class NavigationManager:
         )
         self.memory.add(world_from_base(self.odometry.pose, base), scan.stamp, self.travelled)
 
-    def guard_points(self) -> FloatArray:
-        """The remembered laser points, in ``base_link`` now."""
-        return base_from_world(self.odometry.pose, self.memory.points())
+    def guard_points(self, target: TargetEstimate | None = None) -> FloatArray:
+        """The remembered laser points, in ``base_link`` now, less those of ``target``."""
+        points = self.memory.points()
+        if target is not None and not target.lost:
+            points = points[~self._near_target(points, target)]
+        return base_from_world(self.odometry.pose, points)
 
     def on_vision(self, stamp: float, histogram: PolarHistogram | None) -> None:
         """The vision histogram of the frames taken at ``stamp``; None: no usable evidence."""
@@ -200,9 +278,21 @@ class NavigationManager:
         encoder_age = now - self._encoder_stamp
         stop = SteeringCommand(0.0, 0.0)
 
+        target = self._target_report(now) if self.mode == Mode.LEADER else None
+
         def stopped(note: str) -> CycleResult:
             return CycleResult(
-                now, stop, self.state, None, None, None, laser_age, camera_age, encoder_age, note
+                now,
+                stop,
+                self.state,
+                None,
+                None,
+                None,
+                laser_age,
+                camera_age,
+                encoder_age,
+                note,
+                target=target,
             )
 
         if self.state != RunState.RUNNING:
@@ -212,6 +302,8 @@ class NavigationManager:
         if encoder_age > p.encoder_stale:
             return stopped(f"encoders stale ({encoder_age:.2f} s > {p.encoder_stale} s): stop")
         laser = self._laser.histogram
+        if target is not None:
+            return self._follow(now, target, laser, (laser_age, camera_age, encoder_age))
         vision = (
             self._vision.histogram
             if self._vision is not None and camera_age <= p.camera_stale
@@ -248,4 +340,72 @@ class NavigationManager:
             encoder_age,
             note,
             guarded,
+        )
+
+    def _target_report(self, now: float) -> TargetReport:
+        estimate = self.tracker.estimate(now)
+        if estimate is None:
+            return TargetReport(True, None, None, math.inf, math.nan)
+        x, y = base_from_world(self.odometry.pose, np.array(estimate.position))
+        position = (float(x), float(y))
+        return TargetReport(
+            estimate.lost, estimate, position, math.hypot(*position), math.atan2(y, x)
+        )
+
+    def _follow(
+        self,
+        now: float,
+        target: TargetReport,
+        laser: PolarHistogram,
+        ages: tuple[float, float, float],
+    ) -> CycleResult:
+        """Leader mode, with fresh laser and encoders: follow the target, or stop if lost."""
+        laser_age, camera_age, encoder_age = ages
+        if target.lost or target.estimate is None or target.position_base is None:
+            return CycleResult(
+                now,
+                SteeringCommand(0.0, 0.0),
+                self.state,
+                laser,
+                None,
+                None,
+                laser_age,
+                camera_age,
+                encoder_age,
+                "leader: target lost: stop",
+                target=target,
+            )
+        yaw = self.odometry.pose.yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        vx, vy = target.estimate.velocity
+        velocity = (c * vx + s * vy, -s * vx + c * vy)  # ground velocity in base_link axes
+        command = follow_command(
+            target.position_base,
+            velocity,
+            self.config.leader,
+            self.config.steering.max_turn_rate,
+        )
+        command, guarded = guarded_command(
+            command,
+            self.guard_points(target.estimate),
+            self.config.vehicle,
+            self.params.guard,
+            self.config.steering.max_turn_rate,
+        )
+        note = f"leader: following at {target.distance:.2f} m"
+        if guarded:
+            note += "; footprint guard: slowed or stopped"
+        return CycleResult(
+            now,
+            command,
+            self.state,
+            laser,
+            None,
+            None,
+            laser_age,
+            camera_age,
+            encoder_age,
+            note,
+            guarded,
+            target,
         )

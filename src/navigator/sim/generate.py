@@ -18,6 +18,11 @@ Invariants of a generated course (each is tested on many seeds):
 - at every group's cross-section there is a free lateral gap of at least
   ``vehicle_width + 2 * side_margin`` (0.95 + 2 x 0.25 = 1.45 m) between the inner edges of
   the paint and the obstacles' and potholes' extents across the lane.
+- a leader course's leader drives the centreline from ``leader_start`` to ``leader_overrun``
+  past the goal, and ``leader_overrun >= follow_distance``: a follower keeping
+  ``follow_distance`` behind it passes the goal before the leader stops (it would otherwise
+  stop short of the goal and be judged stuck), and the judge ends the run ``finished``
+  there, while the leader still drives on.
 
 The same kind, seed and parameters give the same course, bit for bit: all randomness comes
 from one ``numpy.random.default_rng(seed)``, drawn in a fixed order.
@@ -116,6 +121,9 @@ class GeneratorParams:
                 "vehicle_width + 2 side_margin + 2 barrel_radius < lane_width - line_width",
             ),
             (self.leader_start < self.min_length, "leader_start < min_length"),
+            # The follower stops follow_distance behind where the leader stops: unless that
+            # is at or past the goal, a leader course could never be finished.
+            (self.leader_overrun >= self.follow_distance, "leader_overrun >= follow_distance"),
             (self.min_mean_speed > 0.0, "min_mean_speed > 0"),
         )
         for ok, rule in checks:

@@ -13,10 +13,22 @@ Time advances in physics steps (100 Hz). At each step, in this order:
 Everything random draws from generators spawned from the run's seed, and nothing reads the
 wall clock except to report timings, so the same course and seed give the same run, bit
 for bit.
+
+A course with a leader runs the manager in ``leader`` mode (follow the leader), one without
+in ``autonomous`` mode; ``mode`` overrides the choice. In leader mode the course's
+``follow_distance`` replaces ``config.leader.follow_distance``. The summary of a course with
+a leader gains ``follow_error_m``: the mean, over every physics step of the run, of
+``|distance - follow_distance|``, the distance being from base_link to the leader's centre
+(true poses, as ``follow_distance`` is defined in course-format.md); the leader moves from
+t = 0, so the whole run counts, the catching up at the start included (and
+``follow_error_max_m``, the largest). ``target_lost_s`` is the simulated time during which
+the running manager reported the target lost (each cycle's report holds until the next
+cycle); null when the run is not in leader mode.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import deque
@@ -28,11 +40,12 @@ import numpy as np
 
 from navigator.config import NavigatorConfig
 from navigator.control.motor import MotorController
-from navigator.manager import ManagerParams, NavigationManager
+from navigator.manager import CycleResult, ManagerParams, Mode, NavigationManager, RunState
 from navigator.record.recorder import Recorders, VisionSample
 from navigator.sim.course import Course
 from navigator.sim.judge import Judge, Outcome
 from navigator.sim.lidar import SimulatedLms200
+from navigator.sim.shapes import LeaderTrack
 from navigator.sim.vehicle import DiffDrivePlant, MotorPlantParams
 from navigator.types import FloatArray, LaserScan, Pose2D, SteeringCommand
 
@@ -88,6 +101,7 @@ def run_course(
     manager_params: ManagerParams | None = None,
     progress: Callable[[float, float], None] | None = None,
     recorders: Recorders = (),
+    mode: Mode | str | None = None,
 ) -> RunResult:
     """Drive ``course`` closed-loop until the judge ends the run.
 
@@ -102,8 +116,12 @@ def run_course(
         progress: called now and then with (simulated time, progress along the route).
         recorders: told every sample and decision as it reaches the manager (logs, live
             views); each is closed when the run ends, however it ends.
+        mode: the manager's mode; None: ``leader`` if the course has a leader, else
+            ``autonomous``.
     """
-    loop = ClosedLoop(course, config, seed, planner, vision, params, manager_params, recorders)
+    loop = ClosedLoop(
+        course, config, seed, planner, vision, params, manager_params, recorders, mode
+    )
     try:
         return loop.run(progress)
     finally:
@@ -124,8 +142,17 @@ class ClosedLoop:
         params: SimParams | None,
         manager_params: ManagerParams | None,
         recorders: Recorders = (),
+        mode: Mode | str | None = None,
     ) -> None:
         self.course = course
+        if mode is None:
+            mode = Mode.LEADER if course.leader is not None else Mode.AUTONOMOUS
+        self.mode = Mode(mode)
+        if self.mode == Mode.LEADER and course.leader is not None:
+            follow = course.leader.follow_distance
+            config = dataclasses.replace(
+                config, leader=dataclasses.replace(config.leader, follow_distance=follow)
+            )
         self.recorders = recorders
         self.seed = seed
         self.planner = planner
@@ -134,7 +161,7 @@ class ClosedLoop:
         self.laser_rng, _ = sensor_rngs(seed)
         self.lidar = SimulatedLms200(course, config.laser)
         self.manager = NavigationManager(
-            config, planner, manager_params, expect_cameras=vision is not None
+            config, planner, manager_params, expect_cameras=vision is not None, mode=self.mode
         )
         start = Pose2D(course.start.x, course.start.y, course.start.yaw)
         self.plant = DiffDrivePlant(
@@ -150,6 +177,10 @@ class ClosedLoop:
         self.vision_times: list[float] = []
         self.rows: list[tuple[float, float, float, float, float]] = []
         self.path_length = 0.0
+        self.leader = LeaderTrack(course.leader) if course.leader is not None else None
+        self.follow_errors: list[float] = []  # [m] |distance - follow_distance| per step
+        self.target_lost_s = 0.0
+        self._last_cycle: CycleResult | None = None
 
     def _sense(self, t: float) -> None:
         """Take the samples due by ``t``; queue them for delivery after their latency."""
@@ -183,6 +214,7 @@ class ClosedLoop:
             manager.on_scan(scan)
             cycle = manager.cycle(t)
             self.cycle_times.append(time.perf_counter() - began)
+            self._count_lost(cycle, t)
             self.commands.append((t + self.p.link_latency, cycle.command))
             for recorder in self.recorders:
                 recorder.on_scan(t, scan)
@@ -219,13 +251,30 @@ class ClosedLoop:
                 self.rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
                 for recorder in self.recorders:
                     recorder.on_truth(t, pose, plant.twist.linear)
+            if self.leader is not None:
+                lx, ly = self.leader.position(t)
+                distance = math.hypot(lx - pose.x, ly - pose.y)
+                self.follow_errors.append(abs(distance - self.leader.leader.follow_distance))
             outcome = self.judge.step(t, pose)
             if progress is not None and step % 500 == 0:
                 progress(t, self.judge.progress_m)
         pose = plant.pose
         self.rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
+        self._count_lost(None, t)
         summary = self._summary(outcome, t, time.perf_counter() - wall_start)
         return RunResult(summary, np.array(self.rows), outcome, self.judge.detail)
+
+    def _count_lost(self, cycle: CycleResult | None, t: float) -> None:
+        """Add the time the previous cycle's "target lost" held, up to ``t``."""
+        last = self._last_cycle
+        if (
+            last is not None
+            and last.state == RunState.RUNNING
+            and last.target is not None
+            and last.target.lost
+        ):
+            self.target_lost_s += t - last.stamp
+        self._last_cycle = cycle
 
     def _summary(self, outcome: Outcome, sim_time: float, wall: float) -> dict[str, Any]:
         """The run summary of ../shared/specs/run-summary.md, plus a few extra keys."""
@@ -253,6 +302,13 @@ class ClosedLoop:
         }
         if self.vision_times:
             summary["vision_time_ms"] = _median_p99_ms(self.vision_times)
+        summary["mode"] = str(self.mode)
+        if self.leader is not None:
+            errors = self.follow_errors
+            summary["follow_error_m"] = float(np.mean(errors)) if errors else None
+            summary["follow_error_max_m"] = float(np.max(errors)) if errors else None
+            leading = self.mode == Mode.LEADER
+            summary["target_lost_s"] = self.target_lost_s if leading else None
         return summary
 
 
