@@ -1,0 +1,1 @@
+"""The hardware edge: device drivers that turn sensors into navigator.types values."""
