@@ -13,11 +13,23 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from navigator import __version__
-from navigator.cli import commands, sim_commands
+from navigator.cli import (
+    commands,
+    link_commands,
+    lms200_commands,
+    log_commands,
+    run_commands,
+    sim_commands,
+)
 from navigator.config import ConfigError
+from navigator.drivers.camera import CameraError
+from navigator.drivers.lms200 import Lms200Error
 from navigator.geometry.camera import CalibrationError
 from navigator.geometry.grid import GridConfigError
+from navigator.link import MotorLinkError
 from navigator.perception.vision import FrameError
+from navigator.record.mcap_log import LogWriteError
+from navigator.record.mcap_read import LogError
 from navigator.record.scan_files import ScanFileError
 from navigator.registry import RegistryError
 from navigator.sim.course import CourseError
@@ -35,6 +47,11 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
     GridConfigError,
     FrameError,
     commands.InputError,
+    CameraError,
+    Lms200Error,
+    MotorLinkError,
+    LogError,
+    LogWriteError,
 )
 
 
@@ -56,6 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")
     _add_core_commands(sub, bench_sub)
     _add_sim_commands(sub, bench_sub)
+    lms200_commands.add_lms200_commands(sub, bench_sub)
+    link_commands.add_link_commands(sub, bench_sub)
+    run_commands.add_run_command(sub)
+    log_commands.add_log_commands(sub, bench_sub)
     demo = sub.add_parser("demo", help="what `make demo` runs")
     demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     demo.set_defaults(run=lambda a: commands.demo(a.out))
@@ -148,6 +169,15 @@ def _add_sim_commands(
     simulate.add_argument(
         "--no-cameras", action="store_true", help="laser only: no rendering, no vision"
     )
+    simulate.add_argument(
+        "--live",
+        action="store_true",
+        help="stream the run to a Rerun viewer (optional extra: pip install 'navigator[live]')",
+    )
+    simulate.add_argument(
+        "--rrd", type=Path, metavar="FILE", help="save the run as a Rerun recording (.rrd)"
+    )
+    log_commands.add_sim_log_options(simulate)
     _add_config(simulate)
     simulate.set_defaults(
         run=lambda a: sim_commands.sim(
@@ -158,6 +188,10 @@ def _add_sim_commands(
             as_json=a.json,
             cameras=not a.no_cameras,
             config_path=a.config,
+            live=a.live,
+            rrd=a.rrd,
+            log=a.log,
+            log_images=a.log_images,
         )
     )
 

@@ -14,7 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from navigator.cli.commands import InputError, load_config_file
+from navigator.cli.log_commands import open_run_log
 from navigator.config import NavigatorConfig
+from navigator.record.mcap_log import DEFAULT_IMAGES_EVERY
+from navigator.record.recorder import Recorders, RunRecorder
 from navigator.sim import (
     Course,
     builtin_course,
@@ -91,7 +94,12 @@ def describe_run(summary: dict[str, Any]) -> str:
 
 
 def simulate(
-    course: Course, config: NavigatorConfig, seed: int, planner: str, cameras: bool
+    course: Course,
+    config: NavigatorConfig,
+    seed: int,
+    planner: str,
+    cameras: bool,
+    recorders: Recorders = (),
 ) -> RunResult:
     """One run: the full stack (cameras and laser fused), or the laser alone.
 
@@ -102,10 +110,12 @@ def simulate(
 
     cv2.setNumThreads(1)
     if not cameras:
-        return run_course(course, config, seed=seed, planner=planner)
+        return run_course(course, config, seed=seed, planner=planner, recorders=recorders)
     rig = SimulatedCameras(course, config, seed)
     try:
-        return run_course(course, config, seed=seed, planner=planner, vision=rig)
+        return run_course(
+            course, config, seed=seed, planner=planner, vision=rig, recorders=recorders
+        )
     finally:
         rig.close()
 
@@ -119,11 +129,28 @@ def sim(
     as_json: bool = False,
     cameras: bool = True,
     config_path: Path | None = None,
+    live: bool = False,
+    rrd: Path | None = None,
+    log: Path | None = None,
+    log_images: int = DEFAULT_IMAGES_EVERY,
 ) -> int:
     """``navigator sim``: one closed-loop run on the simulator."""
     config = load_config_file(config_path)
     course = resolve_course(course_spec)
-    result = simulate(course, config, seed, planner, cameras)
+    recorders = live_view_recorders(course, config, cameras=cameras, live=live, rrd=rrd)
+    if log is not None:
+        recorders.append(
+            open_run_log(
+                log,
+                course,
+                config,
+                seed=seed,
+                planner=planner,
+                cameras=cameras,
+                images_every=log_images,
+            )
+        )
+    result = simulate(course, config, seed, planner, cameras, recorders)
     written = write_run_outputs(result, course, out) if out is not None else []
     if as_json:
         print(json.dumps(result.summary))
@@ -132,6 +159,37 @@ def sim(
         for path in written:
             print(f"wrote {path}")
     return 0
+
+
+def live_view_recorders(
+    course: Course | None, config: NavigatorConfig, *, cameras: bool, live: bool, rrd: Path | None
+) -> list[RunRecorder]:
+    """The Rerun live view of ``--live`` (a viewer) and ``--rrd FILE``; none without either.
+
+    rerun is imported here only: it is an optional extra, and the rest of the CLI works
+    without it.
+    """
+    if not live and rrd is None:
+        return []
+    option = "--live" if live else "--rrd"
+    try:
+        from navigator.viz import live as live_view  # noqa: PLC0415 -- the optional extra
+    except ModuleNotFoundError as error:
+        if not (error.name or "").startswith("rerun"):
+            raise
+        msg = f"{option} needs the optional extra: pip install 'navigator[live]'"
+        raise InputError(msg) from error
+    camera_ids = (
+        [c.camera_id for c in (config.cameras.left, config.cameras.right) if c.enabled]
+        if cameras
+        else []
+    )
+    try:
+        return [
+            live_view.open_live_view(course, config, spawn=live, rrd=rrd, camera_ids=camera_ids)
+        ]
+    except live_view.LiveViewError as error:
+        raise InputError(str(error)) from error
 
 
 def course_generate(kind: str, seed: int, out: Path, length: float | None = None) -> int:
@@ -248,6 +306,14 @@ def courses_report(
     finished = outcomes.get("finished", 0)
     speeds = [float(s["mean_speed_mps"]) for s in summaries]
     progress = [float(s["progress_m"]) / float(s["route_length_m"]) for s in summaries]
+    follow = [float(s["follow_error_m"]) for s in summaries if s.get("follow_error_m") is not None]
+    lost = [float(s["target_lost_s"]) for s in summaries if s.get("target_lost_s") is not None]
+    leader: dict[str, Any] = {}
+    if follow:  # leader courses: how well the leader was followed
+        leader["mean_follow_error_m"] = sum(follow) / len(follow)
+        leader["max_follow_error_m"] = max(follow)
+    if lost:
+        leader["mean_target_lost_s"] = sum(lost) / len(lost)
     return {
         "benchmark": "courses",
         "kind": kind,
@@ -260,6 +326,7 @@ def courses_report(
         "collisions": outcomes.get("collision", 0),
         "mean_speed_mps": sum(speeds) / n,
         "real_time_factor_median": sorted(float(s["real_time_factor"]) for s in summaries)[n // 2],
+        **leader,
         "runs": summaries,
     }
 
@@ -277,6 +344,13 @@ def format_courses_table(report: dict[str, Any]) -> str:
         f"  real time       {report['real_time_factor_median']:6.1f}x (median run)",
         "  outcomes        " + ", ".join(f"{k} {v}" for k, v in report["outcomes"].items()),
     ]
+    if "mean_follow_error_m" in report:
+        lines.append(
+            f"  follow error    {report['mean_follow_error_m']:6.3f} m mean of the runs' means, "
+            f"worst run {report['max_follow_error_m']:.3f} m"
+        )
+    if "mean_target_lost_s" in report:
+        lines.append(f"  target lost     {report['mean_target_lost_s']:6.2f} s per run (mean)")
     unfinished = [run for run in report["runs"] if run["outcome"] != "finished"]
     if unfinished:
         lines.append("  not finished:")

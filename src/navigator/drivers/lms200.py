@@ -145,6 +145,10 @@ class Lms200Error(Exception):
     """The scanner cannot be used; the message starts with the device and says why."""
 
 
+class Lms200TimeoutError(Lms200Error):
+    """No scan came within the timeout (the port itself still works)."""
+
+
 class TelegramError(ValueError):
     """A CRC-correct telegram whose content does not follow the spec."""
 
@@ -976,7 +980,8 @@ class Lms200:
             timeout: How long to wait [s]; ``params.scan_timeout`` when None.
 
         Raises:
-            Lms200Error: No scan within the timeout, or the port failed.
+            Lms200TimeoutError: No scan within the timeout.
+            Lms200Error: The port failed.
         """
         if not self._scans:
             self.start()
@@ -988,7 +993,7 @@ class Lms200:
                     f"{self.port}: no scan within {wait:g} s at {self.baud} baud "
                     f"in continuous output ({self.stats.describe()})"
                 )
-                raise Lms200Error(msg)
+                raise Lms200TimeoutError(msg)
             self._take_scans(*self._read())
         self._scan_count += 1
         return self._scans.popleft()

@@ -209,7 +209,7 @@ def open_stream(camera_ids: Sequence[str], *, spawn: bool, rrd: Path | None) -> 
 
 
 def open_live_view(
-    course: Course,
+    course: Course | None,
     config: NavigatorConfig,
     *,
     spawn: bool,
@@ -289,7 +289,7 @@ class RerunRecorder:
     def __init__(
         self,
         stream: rr.RecordingStream,
-        course: Course,
+        course: Course | None,
         config: NavigatorConfig,
         params: LiveViewParams | None = None,
     ) -> None:
@@ -351,6 +351,8 @@ class RerunRecorder:
 
     def _log_course(self) -> None:
         course = self.course
+        if course is None:  # a real vehicle: no map, only what it senses
+            return
         log = self.stream.log
         if course.lines:
             log(
@@ -582,7 +584,7 @@ class RerunRecorder:
         log = self.stream.log
         log("command", rr.Scalars([cycle.command.speed, cycle.command.turn_rate]))
         self._log_event(cycle)
-        start = self.course.start
+        start = self.course.start if self.course is not None else Pose2D(0.0, 0.0, 0.0)
         c, s = math.cos(start.yaw), math.sin(start.yaw)
         self._odometry.add(
             start.x + c * odometry.x - s * odometry.y, start.y + s * odometry.x + c * odometry.y
