@@ -1,0 +1,902 @@
+"""The MCAP run log: a :class:`~navigator.record.recorder.RunRecorder` writing ROS 2 messages.
+
+``navigator sim --log run.mcap`` records every sample the Navigation Manager receives and
+every decision it makes, as ROS 2 messages in an MCAP file (profile ``ros2``, CDR encoding,
+``ros2msg`` schemas), so that Foxglove, ``ros2 bag`` and rosbags open it as they open any
+robot's log. docs/logging.md lists the topics; :mod:`navigator.record.messages` defines the
+messages. In short:
+
+* ``/scan`` (``sensor_msgs/LaserScan``), ``/camera/<id>/image/compressed``
+  (``sensor_msgs/CompressedImage``, JPEG), ``/encoders``, ``/vision/histogram``: the
+  manager's inputs;
+* ``/navigator/decision``, ``/cmd_vel`` (``geometry_msgs/Twist``), ``/odom``
+  (``nav_msgs/Odometry``, the manager's dead reckoning), ``/navigator/state``: what it made
+  of them;
+* ``/sim/ground_truth`` (``nav_msgs/Odometry``): the true pose, from the simulator only.
+
+**Times.** Each message's log time is the manager's clock when the event reached it, in
+nanoseconds; header stamps are when the data was taken. Messages are written in the order
+the manager received them, which is the order replay feeds them back in. The navigator
+messages also hold each stamp as an exact float64 (:mod:`navigator.record.messages`), and
+each decision the exact geometry of its scan, because ``sensor_msgs/LaserScan`` holds float32
+angles: replay must rebuild the scan bit for bit. Ranges are float32 in the message, which
+the simulator's whole-millimetre ranges survive exactly (a scan that does not is counted in
+the summary's ``inexact_scans``); ``inf`` (no return) is written as ``inf`` (REP-117).
+
+**Metadata.** A ``navigator`` metadata record, written first, holds the full config (JSON),
+the manager parameters, planner, mode, course, seed, the navigator version and whether the
+run had cameras: everything replay needs to rebuild the manager. A ``navigator-summary``
+record, written at :meth:`McapRecorder.close`, holds the counts (messages per topic, images
+left out, waits for the JPEG encoder, inexact scans).
+
+**Crash safety.** Chunks are small (256 KiB or 1 s of log time, whichever comes first) and
+each reaches the operating system as soon as it is complete; schemas, channels and metadata
+are written outside chunks, at once. A killed run loses at most its two open chunks (one of
+images, one of everything else) and the images still being encoded; the reader
+(:mod:`navigator.record.mcap_read`) reads the file up to its last complete chunk.
+
+**Cost.** The run's own thread builds and writes the messages: ~10 us each, with the
+encoder of :mod:`navigator.record.messages` and the small :class:`McapWriter` below (a
+writer thread for these cost the run more in GIL handoffs than the work itself). JPEG
+encoding, 1 to 1.5 ms an image, runs on a worker thread, OpenCV releasing the GIL meanwhile;
+a full queue of frame sets blocks the run (nothing is ever dropped) and each wait is counted
+in the summary and reported when the recorder closes. ``images_every`` logs the images of
+every n-th frame set (0: none; default 3, 5 Hz). docs/logging.md has the measured costs;
+``navigator bench logging`` measures them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import queue
+import struct
+import threading
+import time
+import zlib
+from collections import Counter
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+
+from navigator import __version__
+from navigator.config import NavigatorConfig
+from navigator.manager import CycleResult, ManagerParams, RunState, Transition
+from navigator.record import messages
+from navigator.record.recorder import VisionSample
+from navigator.types import CameraFrame, EncoderReading, LaserScan, Pose2D
+
+log = logging.getLogger("navigator.record")
+
+LOG_FORMAT = "navigator-log/1"
+METADATA_NAME = "navigator"
+SUMMARY_NAME = "navigator-summary"
+
+SCAN_TOPIC = "/scan"
+ENCODERS_TOPIC = "/encoders"
+VISION_TOPIC = "/vision/histogram"
+ODOM_TOPIC = "/odom"
+CMD_TOPIC = "/cmd_vel"
+DECISION_TOPIC = "/navigator/decision"
+STATE_TOPIC = "/navigator/state"
+TRUTH_TOPIC = "/sim/ground_truth"
+
+TOPIC_TYPES: dict[str, str] = {
+    SCAN_TOPIC: messages.LASER_SCAN,
+    ENCODERS_TOPIC: messages.WHEEL_ENCODERS,
+    VISION_TOPIC: messages.POLAR_HISTOGRAM,
+    ODOM_TOPIC: messages.ODOMETRY,
+    CMD_TOPIC: messages.TWIST,
+    DECISION_TOPIC: messages.DECISION,
+    STATE_TOPIC: messages.RUN_STATE,
+    TRUTH_TOPIC: messages.ODOMETRY,
+}
+"""The fixed topics and their types (camera topics: :func:`image_topic`)."""
+
+LASER_FRAME = "laser"
+BASE_FRAME = "base_link"
+ODOM_FRAME = "odom"
+WORLD_FRAME = "world"
+
+DEFAULT_CHUNK_SIZE = 256 * 1024  # [bytes] crash safety: what a killed run can lose at most ...
+DEFAULT_CHUNK_SECONDS = 1.0  # [s] of log time ... or this, whichever is less
+DEFAULT_JPEG_QUALITY = 85
+# every 3rd frame set: 5 Hz of images at the cameras' 15 Hz (docs/logging.md, "Cost")
+DEFAULT_IMAGES_EVERY = 3
+DEFAULT_QUEUE_SIZE = 64  # jobs (chunks, frame sets: ~1.8 MB each) the writer thread may lag
+_NS = 1_000_000_000
+_EMPTY = np.zeros(0)
+_EMPTY32 = np.zeros(0, np.float32)
+_COVARIANCE = np.zeros(36)
+
+
+class LogWriteError(OSError):
+    """The log cannot be created or written; the message names the file."""
+
+
+def image_topic(camera_id: str) -> str:
+    """The topic of one camera's JPEG images."""
+    return f"/camera/{camera_id}/image/compressed"
+
+
+def nanoseconds(seconds: float) -> int:
+    """Seconds -> whole nanoseconds, rounded (MCAP log times, header stamps)."""
+    return round(seconds * _NS)
+
+
+def config_json(value: object) -> str:
+    """A frozen dataclass (config, manager parameters) as JSON; floats exactly (repr)."""
+    return json.dumps(dataclasses.asdict(value), sort_keys=True)  # type: ignore[call-overload]
+
+
+_MAGIC = b"\x89MCAP0\r\n"
+_RECORD = struct.Struct("<BQ")
+_MESSAGE = struct.Struct("<BQHIQQ")  # the record head, then channel, sequence, log/publish time
+_MESSAGE_SIZE = _MESSAGE.size - _RECORD.size
+_CHUNK_HEAD = struct.Struct("<QQQI")
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+
+
+def _string(text: str) -> bytes:
+    data = text.encode("utf-8")
+    return _U32.pack(len(data)) + data
+
+
+def _string_map(entries: Mapping[str, str]) -> bytes:
+    body = b"".join(_string(k) + _string(v) for k, v in entries.items())
+    return _U32.pack(len(body)) + body
+
+
+def _record(opcode: int, body: bytes) -> bytes:
+    return _RECORD.pack(opcode, len(body)) + body
+
+
+@dataclasses.dataclass(slots=True)
+class _OpenChunk:
+    records: bytearray = dataclasses.field(default_factory=bytearray)
+    start: int = 0  # [ns] log time of its earliest message
+    end: int = 0  # ... and of its latest
+    index: list[tuple[int, int, int]] = dataclasses.field(default_factory=list)  # channel, t, at
+
+
+class McapWriter:
+    """A small MCAP writer, made for crash safety and a low cost to the thread that logs.
+
+    The file layout (MCAP specification, version 0; profile ``ros2``): magic, header; then
+    schema, channel and metadata records at the top level, each written (and flushed) as
+    soon as it is added, so that no chunk's loss takes a channel's definition with it; the
+    messages in chunks, each chunk followed by its message indexes and flushed whole as
+    soon as it holds ``chunk_size`` bytes or ``chunk_seconds`` of log time; at
+    :meth:`finish` the data end, the summary (schemas, channels, statistics, chunk and
+    metadata indexes, summary offsets) and the footer.
+
+    Threads: the caller's thread only builds records and appends messages to its open
+    chunk (:meth:`add_message`: a ``struct.pack`` and a copy); the writer's own thread
+    compresses (zstd, ~14:1 on this data), checksums and writes, in order, all of which
+    release the GIL. :meth:`submit` runs more work on that thread, in order with the writes:
+    the recorder's JPEG encoding, whose messages go to a second open chunk, the writer
+    thread's own, stored uncompressed (zstd gains 1 or 2 % on JPEG at the cost of ~40 % of
+    its encoding time). Chunks may therefore overlap in time, which MCAP allows; the
+    messages of each thread stay in the order they were added. A full queue makes the
+    caller wait (:attr:`waits`, :attr:`wait_s`); nothing is dropped.
+
+    Why not ``mcap.writer.Writer``: its ``add_message`` costs ~5 us of Python per message
+    (records built field by field), it compresses in the caller's thread, it puts schemas
+    and channels inside chunks, and it compresses every chunk alike (docs/logging.md).
+    """
+
+    def __init__(
+        self,
+        stream: BinaryIO,
+        *,
+        library: str,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        chunk_seconds: float = DEFAULT_CHUNK_SECONDS,
+        queue_size: int = DEFAULT_QUEUE_SIZE,
+    ) -> None:
+        import zstandard  # noqa: PLC0415 -- mcap's dependency; only a log writer needs it
+
+        self._stream = stream
+        self._compressor = zstandard.ZstdCompressor(level=3)
+        self._chunk_size = chunk_size
+        self._chunk_ns = round(chunk_seconds * _NS)
+        self._chunk = _OpenChunk()  # the caller's
+        self._raw_chunk = _OpenChunk()  # the writer thread's: stored uncompressed
+        self._schemas: list[bytes] = []
+        self._channels: list[bytes] = []
+        # written by the writer thread only:
+        self._offset = 0
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self._counts: Counter[int] = Counter()
+        self._start_time: int | None = None
+        self._end_time = 0
+        self.waits = 0
+        self.wait_s = 0.0
+        self.thread_cpu_s = 0.0  # [s] CPU time of the writer thread, once it has ended
+        self.error: BaseException | None = None
+        self._jobs: queue.Queue[Callable[[], None] | None] = queue.Queue(maxsize=queue_size)
+        self._finished = False
+        self._thread = threading.Thread(target=self._run, name="mcap-writer", daemon=True)
+        self._thread.start()
+        header = _MAGIC + _record(0x01, _string("ros2") + _string(library))
+        self.submit(lambda: self._emit(header))
+
+    # --- the caller's thread --------------------------------------------------------------
+
+    def submit(self, job: Callable[[], None]) -> None:
+        """Run ``job`` on the writer thread, after everything submitted before it.
+
+        Raises:
+            BaseException: what the writer thread failed with, if it has.
+        """
+        if self.error is not None:
+            raise self.error
+        try:
+            self._jobs.put_nowait(job)
+        except queue.Full:  # the writer thread lags: wait for it, drop nothing
+            began = time.perf_counter()
+            self._jobs.put(job)
+            self.waits += 1
+            self.wait_s += time.perf_counter() - began
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Register a schema; returns its id."""
+        schema_id = len(self._schemas) + 1
+        body = _U16.pack(schema_id) + _string(name) + _string(encoding)
+        record = _record(0x03, body + _U32.pack(len(data)) + data)
+        self._schemas.append(record)
+        self.submit(lambda: self._emit(record))
+        return schema_id
+
+    def add_channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
+        """Register a channel; returns its id."""
+        channel_id = len(self._channels) + 1
+        body = struct.pack("<HH", channel_id, schema_id) + _string(topic)
+        record = _record(0x04, body + _string(message_encoding) + _string_map({}))
+        self._channels.append(record)
+        self.submit(lambda: self._emit(record))
+        return channel_id
+
+    def add_metadata(self, name: str, entries: Mapping[str, str]) -> None:
+        """A metadata record (written outside any chunk)."""
+        entries = dict(entries)
+        self.submit(lambda: self.write_metadata(name, entries))
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, sequence: int) -> None:
+        """Add a message to the caller's open chunk (handing the chunk on when full or old)."""
+        chunk = self._chunk
+        if self._append(chunk, channel_id, log_time, data, sequence):
+            self._chunk = _OpenChunk()
+            self.submit(lambda: self._write_chunk(chunk, compress=True))
+
+    def finish(self) -> None:
+        """Write what is open or queued, the data end, the summary and the footer; wait.
+
+        Raises:
+            BaseException: what the writer thread failed with, if it has.
+        """
+        if self._finished:
+            return
+        self._finished = True
+        chunk = self._chunk
+        self._chunk = _OpenChunk()
+        self.submit(lambda: self._write_chunk(chunk, compress=True))
+        self.submit(self._write_summary)
+        self.stop()
+        if self.error is not None:
+            raise self.error
+
+    def sync(self) -> None:
+        """Wait until the writer thread has done everything submitted so far."""
+        done = threading.Event()
+        self.submit(done.set)
+        while not done.wait(0.1):
+            if not self._thread.is_alive() or self.error is not None:
+                break
+
+    def stop(self) -> None:
+        """Let the writer thread do what is queued, and end it (what :meth:`finish` calls)."""
+        if self._thread.is_alive():
+            self._jobs.put(None)
+            self._thread.join()
+
+    def _append(
+        self, chunk: _OpenChunk, channel_id: int, log_time: int, data: bytes, sequence: int
+    ) -> bool:
+        """Append a message; True when the chunk is now full (by size or by age)."""
+        records = chunk.records
+        if not records:
+            chunk.start = chunk.end = log_time
+        elif log_time > chunk.end:
+            chunk.end = log_time
+        elif log_time < chunk.start:
+            chunk.start = log_time
+        chunk.index.append((channel_id, log_time, len(records)))
+        records += _MESSAGE.pack(
+            0x05, _MESSAGE_SIZE + len(data), channel_id, sequence, log_time, log_time
+        )
+        records += data
+        return len(records) >= self._chunk_size or chunk.end - chunk.start >= self._chunk_ns
+
+    # --- the writer thread ----------------------------------------------------------------
+
+    def add_uncompressed(self, channel_id: int, log_time: int, data: bytes, sequence: int) -> None:
+        """Add a message to the writer thread's chunk (call from a :meth:`submit` job only)."""
+        if self._append(self._raw_chunk, channel_id, log_time, data, sequence):
+            self._write_chunk(self._raw_chunk, compress=False)
+            self._raw_chunk = _OpenChunk()
+
+    def _run(self) -> None:
+        began = time.thread_time()
+        while (job := self._jobs.get()) is not None:
+            if self.error is not None:
+                continue  # keep taking jobs: the caller must not wait on a dead writer
+            try:
+                job()
+            except Exception as error:  # raised in the caller's thread at its next call
+                self.error = error
+        self.thread_cpu_s = time.thread_time() - began
+
+    def _emit(self, data: bytes) -> None:
+        self._stream.write(data)
+        self._stream.flush()  # a killed process leaves every complete record behind
+        self._offset += len(data)
+
+    def write_metadata(self, name: str, entries: Mapping[str, str]) -> None:
+        """Write a metadata record now (call from a :meth:`submit` job only)."""
+        record = _record(0x0C, _string(name) + _string_map(entries))
+        index = _U64.pack(self._offset) + _U64.pack(len(record)) + _string(name)
+        self._metadata_indexes.append(_record(0x0D, index))
+        self._emit(record)
+
+    def _write_chunk(self, chunk: _OpenChunk, *, compress: bool) -> None:
+        if not chunk.records:
+            return
+        records = bytes(chunk.records)
+        compression, packed = (
+            ("zstd", self._compressor.compress(records)) if compress else ("", records)
+        )
+        body = (
+            _CHUNK_HEAD.pack(chunk.start, chunk.end, len(records), zlib.crc32(records))
+            + _string(compression)
+            + _U64.pack(len(packed))
+        )
+        head = _RECORD.pack(0x06, len(body) + len(packed)) + body
+        start = self._offset
+        by_channel: dict[int, list[int]] = {}
+        for channel_id, log_time, at in chunk.index:
+            entries = by_channel.get(channel_id)
+            if entries is None:
+                entries = by_channel[channel_id] = []
+            entries.append(log_time)
+            entries.append(at)
+        at = start + len(head) + len(packed)
+        offsets = []
+        indexes = []
+        for channel_id, entries in by_channel.items():
+            pairs = np.array(entries, dtype="<u8").tobytes()
+            record = _record(0x07, _U16.pack(channel_id) + _U32.pack(len(pairs)) + pairs)
+            offsets.append(_U16.pack(channel_id) + _U64.pack(at))
+            indexes.append(record)
+            at += len(record)
+            self._counts[channel_id] += len(entries) // 2
+        index_bytes = b"".join(indexes)
+        self._emit(head + packed + index_bytes)
+        offset_bytes = b"".join(offsets)
+        self._chunk_indexes.append(
+            _record(
+                0x08,
+                struct.pack("<QQQQ", chunk.start, chunk.end, start, len(head) + len(packed))
+                + _U32.pack(len(offset_bytes))
+                + offset_bytes
+                + _U64.pack(len(index_bytes))
+                + _string(compression)
+                + _U64.pack(len(packed))
+                + _U64.pack(len(records)),
+            )
+        )
+        first = self._start_time
+        self._start_time = chunk.start if first is None else min(first, chunk.start)
+        self._end_time = max(self._end_time, chunk.end)
+
+    def _write_summary(self) -> None:
+        self._write_chunk(self._raw_chunk, compress=False)
+        self._raw_chunk = _OpenChunk()
+        self._emit(_record(0x0F, _U32.pack(0)))  # data end; 0: no data section CRC
+        summary_start = self._offset
+        counts = b"".join(_U16.pack(c) + _U64.pack(n) for c, n in sorted(self._counts.items()))
+        statistics = _record(
+            0x0B,
+            struct.pack(
+                "<QHIIII",
+                sum(self._counts.values()),
+                len(self._schemas),
+                len(self._channels),
+                0,  # attachments
+                len(self._metadata_indexes),
+                len(self._chunk_indexes),
+            )
+            + _U64.pack(self._start_time or 0)
+            + _U64.pack(self._end_time)
+            + _U32.pack(len(counts))
+            + counts,
+        )
+        groups = [
+            (0x03, self._schemas),
+            (0x04, self._channels),
+            (0x0B, [statistics]),
+            (0x08, self._chunk_indexes),
+            (0x0D, self._metadata_indexes),
+        ]
+        summary = bytearray()
+        offsets = bytearray()
+        for opcode, records in groups:
+            if not records:
+                continue
+            group = b"".join(records)
+            offsets += _record(
+                0x0E, struct.pack("<BQQ", opcode, summary_start + len(summary), len(group))
+            )
+            summary += group
+        summary_offset_start = summary_start + len(summary)
+        summary += offsets
+        footer_fields = struct.pack("<QQ", summary_start, summary_offset_start)
+        crc = zlib.crc32(_RECORD.pack(0x02, 20) + footer_fields, zlib.crc32(summary))
+        self._emit(bytes(summary) + _record(0x02, footer_fields + _U32.pack(crc)) + _MAGIC)
+
+
+class _Topic:
+    """One channel of the log, as the recorder writes it."""
+
+    __slots__ = ("channel", "encode", "frame", "sequence")
+
+    def __init__(self, channel: int, type_name: str, frame: str = "") -> None:
+        self.channel = channel
+        self.encode = messages.encoder(type_name).encode
+        self.frame = frame
+        self.sequence = 0  # messages written so far
+
+
+@dataclasses.dataclass(slots=True)
+class RecorderStats:
+    """What a recorder wrote, and what it cost the run (the ``navigator-summary`` record)."""
+
+    messages: dict[str, int] = dataclasses.field(default_factory=dict)
+    images: int = 0
+    frame_sets_skipped: int = 0  # left out by images_every
+    queue_waits: int = 0  # hand-overs that found the writer's queue full and waited
+    queue_wait_s: float = 0.0  # [s] the run spent waiting on that queue (nothing is dropped)
+    inexact_scans: int = 0  # scans whose ranges are not float32 values (replay not exact)
+
+    def as_metadata(self) -> dict[str, str]:
+        """The summary record's key-value strings."""
+        return {
+            "messages": json.dumps(dict(sorted(self.messages.items()))),
+            "images": str(self.images),
+            "frame_sets_skipped": str(self.frame_sets_skipped),
+            "queue_waits": str(self.queue_waits),
+            "queue_wait_s": repr(self.queue_wait_s),
+            "inexact_scans": str(self.inexact_scans),
+        }
+
+
+class McapRecorder:
+    """Records a run to an MCAP file (a :class:`~navigator.record.recorder.RunRecorder`).
+
+    Args:
+        path: the file to create (overwritten if it exists).
+        config: the run's config, recorded whole for replay.
+        planner: the planner's registry name.
+        manager_params: the manager's staleness rules (None: the defaults).
+        expect_cameras: the manager was built to expect cameras.
+        mode: the manager's mode (``autonomous`` or ``leader``).
+        course: the course's name (the simulator), or what the run was.
+        seed: the simulator seed, if any.
+        images_every: log the images of every n-th frame set; 0: none.
+        jpeg_quality: JPEG quality of the logged images (1..100).
+        chunk_size: MCAP chunk size [bytes]: at most this much is lost if the run is killed.
+        queue_size: chunks and frame sets the writer thread may lag behind before the run
+            waits for it.
+        extra_metadata: more key-value strings for the ``navigator`` metadata record.
+
+    Raises:
+        LogWriteError: the file cannot be created.
+        ValueError: a parameter is out of range.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        config: NavigatorConfig,
+        *,
+        planner: str = "alleyway",
+        manager_params: ManagerParams | None = None,
+        expect_cameras: bool = True,
+        mode: str = "autonomous",
+        course: str = "",
+        seed: int | None = None,
+        images_every: int = DEFAULT_IMAGES_EVERY,
+        jpeg_quality: int = DEFAULT_JPEG_QUALITY,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        queue_size: int = DEFAULT_QUEUE_SIZE,
+        extra_metadata: Mapping[str, str] | None = None,
+    ) -> None:
+        if images_every < 0:
+            msg = f"images_every must be >= 0 (0: no images), got {images_every}"
+            raise ValueError(msg)
+        if not 1 <= jpeg_quality <= 100:
+            msg = f"jpeg_quality must be in 1..100, got {jpeg_quality}"
+            raise ValueError(msg)
+        if chunk_size < 1 or queue_size < 1:
+            msg = f"chunk_size and queue_size must be >= 1, got {chunk_size}, {queue_size}"
+            raise ValueError(msg)
+        self.path = path
+        self.config = config
+        self.images_every = images_every
+        self.jpeg_quality = jpeg_quality
+        self.stats = RecorderStats()
+        self._sector_width = math.radians(config.vfh.sector_width_deg)
+        self._planner_name = planner
+        try:
+            stream = path.open("wb")
+        except OSError as error:
+            msg = f"{path}: cannot create the log: {error.strerror or error}"
+            raise LogWriteError(msg) from error
+        self._file = stream
+        self._writer = McapWriter(
+            stream, library=f"navigator {__version__}", chunk_size=chunk_size, queue_size=queue_size
+        )
+        self._schemas: dict[str, int] = {}
+        self._topics: dict[str, _Topic] = {}
+        params = manager_params if manager_params is not None else ManagerParams()
+        metadata = {
+            "format": LOG_FORMAT,
+            "navigator_version": __version__,
+            "planner": planner,
+            "mode": mode,
+            "course": course,
+            "seed": "" if seed is None else str(seed),
+            "expect_cameras": "true" if expect_cameras else "false",
+            "images_every": str(images_every),
+            "jpeg_quality": str(jpeg_quality),
+            "config": config_json(config),
+            "manager_params": config_json(params),
+            **(extra_metadata or {}),
+        }
+        self._writer.add_metadata(METADATA_NAME, metadata)
+        self._scan = self._topic(SCAN_TOPIC, messages.LASER_SCAN)
+        self._encoders = self._topic(ENCODERS_TOPIC, messages.WHEEL_ENCODERS)
+        self._vision = self._topic(VISION_TOPIC, messages.POLAR_HISTOGRAM)
+        self._odom = self._topic(ODOM_TOPIC, messages.ODOMETRY)
+        self._cmd = self._topic(CMD_TOPIC, messages.TWIST)
+        self._decisions = self._topic(DECISION_TOPIC, messages.DECISION)
+        self._states = self._topic(STATE_TOPIC, messages.RUN_STATE)
+        self._truth = self._topic(TRUTH_TOPIC, messages.ODOMETRY)
+        self._state = RunState.IDLE  # the manager's state as the log last told it
+        self._last_scan: LaserScan | None = None
+        self._previous_scan_stamp: float | None = None
+        self._frame_sets = 0
+        self._closed = False
+
+    # --- RunRecorder ---------------------------------------------------------------------
+
+    def on_scan(self, now: float, scan: LaserScan) -> None:
+        """A laser scan reached the manager."""
+        self._call(self._write_scan, now, scan)
+
+    def on_vision(self, now: float, sample: VisionSample) -> None:
+        """A vision result reached the manager."""
+        self._call(self._write_vision, now, sample)
+
+    def on_encoders(self, now: float, reading: EncoderReading) -> None:
+        """Encoder counts reached the manager."""
+        self._call(self._write_encoders, now, reading)
+
+    def on_cycle(self, cycle: CycleResult, odometry: Pose2D) -> None:
+        """A navigation cycle decided."""
+        self._call(self._write_cycle, cycle, odometry)
+
+    def on_truth(self, now: float, pose: Pose2D, speed: float) -> None:
+        """The true pose (simulator)."""
+        self._call(self._write_truth, now, pose, speed)
+
+    def on_transition(self, transition: Transition) -> None:
+        """A change of run state, with its real time and reason (when the loop knows it).
+
+        Without these calls the log still has every change: the first cycle that shows a new
+        state logs it, stamped with that cycle's time.
+        """
+        self._call(self._write_transition, transition)
+
+    def sync(self) -> None:
+        """Wait until every chunk complete so far is in the file (the open ones stay open)."""
+        self._call(self._writer.sync)
+
+    @property
+    def writer_cpu_s(self) -> float:
+        """CPU time [s] the writer thread took (JPEG, compression, writes), once closed."""
+        return self._writer.thread_cpu_s
+
+    def close(self) -> None:
+        """Write what is open or queued, the summary and the index; close the file.
+
+        Raises:
+            LogWriteError: writing failed (the message says why); the file holds what was
+                written before.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        writer = self._writer
+        try:
+            writer.submit(self._summary_metadata)
+            writer.finish()
+        except Exception as error:
+            writer.stop()
+            msg = f"{self.path}: writing the log failed: {error}"
+            raise LogWriteError(msg) from error
+        finally:
+            self._file.close()
+        if self.stats.queue_waits:
+            log.warning(
+                "%s: the run waited %.3f s for the log's writer thread (%d times its queue "
+                "was full; nothing was dropped)",
+                self.path,
+                self.stats.queue_wait_s,
+                self.stats.queue_waits,
+            )
+        if self.stats.inexact_scans:
+            log.warning(
+                "%s: %d scans had ranges that float32 does not hold exactly: replay of "
+                "this log will not be bit-exact",
+                self.path,
+                self.stats.inexact_scans,
+            )
+
+    def _summary_metadata(self) -> None:
+        """(The writer thread, after every message.) The ``navigator-summary`` record."""
+        stats = self.stats
+        stats.messages = {name: t.sequence for name, t in self._topics.items() if t.sequence}
+        stats.queue_waits = self._writer.waits
+        stats.queue_wait_s = self._writer.wait_s
+        self._writer.write_metadata(SUMMARY_NAME, stats.as_metadata())
+
+    def _call(self, write: Callable[..., None], *args: Any) -> None:  # noqa: ANN401 -- event values
+        if self._closed:
+            msg = f"{self.path}: the log is closed"
+            raise LogWriteError(msg)
+        try:
+            write(*args)
+        except Exception as error:
+            self._closed = True
+            self._writer.stop()
+            self._file.close()
+            msg = f"{self.path}: writing the log failed: {error}"
+            raise LogWriteError(msg) from error
+
+    # --- messages --------------------------------------------------------------------------
+
+    def _topic(self, topic: str, type_name: str, frame: str = "") -> _Topic:
+        found = self._topics.get(topic)
+        if found is None:
+            schema = self._schemas.get(type_name)
+            if schema is None:
+                schema = self._writer.add_schema(
+                    type_name, "ros2msg", messages.schema_text(type_name).encode()
+                )
+                self._schemas[type_name] = schema
+            channel = self._writer.add_channel(topic, "cdr", schema)
+            found = self._topics[topic] = _Topic(channel, type_name, frame)
+        return found
+
+    def _write(self, topic: _Topic, values: tuple[Any, ...], now: float) -> None:
+        """One message: ``values`` are its fields, flat (:class:`messages.CdrEncoder`)."""
+        sequence = topic.sequence
+        topic.sequence = sequence + 1
+        self._writer.add_message(topic.channel, round(now * _NS), topic.encode(values), sequence)
+
+    def _queue_images(self, now: float, frames: tuple[CameraFrame, ...]) -> None:
+        """Hand a frame set to the writer thread, which encodes it as JPEG and writes it."""
+        topics = [
+            self._topic(
+                image_topic(f.camera_id), messages.COMPRESSED_IMAGE, f"camera_{f.camera_id}"
+            )
+            for f in frames
+        ]
+        self._writer.submit(lambda: self._write_images(now, frames, topics))
+
+    def _write_images(
+        self, now: float, frames: tuple[CameraFrame, ...], topics: list[_Topic]
+    ) -> None:
+        """(The writer thread.) JPEG encoding, with the GIL released, then the messages."""
+        import cv2  # noqa: PLC0415 -- only a log with images needs it
+
+        quality = [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality]
+        log_time = round(now * _NS)
+        for frame, topic in zip(frames, topics, strict=True):
+            ok, jpeg = cv2.imencode(".jpg", frame.image, quality)
+            if not ok:
+                msg = f"camera {frame.camera_id!r}: JPEG encoding of a frame failed"
+                raise LogWriteError(msg)
+            data = topic.encode((*header(frame.stamp, topic.frame), "jpeg", jpeg.ravel()))
+            self._writer.add_uncompressed(topic.channel, log_time, data, topic.sequence)
+            topic.sequence += 1
+            self.stats.images += 1
+
+    def _write_scan(self, now: float, scan: LaserScan) -> None:
+        ranges = scan.ranges.astype(np.float32)
+        if not np.array_equal(ranges, scan.ranges):
+            self.stats.inexact_scans += 1
+        previous = self._previous_scan_stamp
+        scan_time = scan.stamp - previous if previous is not None else 0.0
+        values = (
+            *header(scan.stamp, LASER_FRAME),
+            scan.angle_min,
+            scan.angle_max,
+            scan.angle_increment,
+            0.0,  # time_increment: all beams are taken at one instant (sim/lidar.py)
+            scan_time,
+            scan.range_min,
+            scan.range_max,
+            ranges,
+            _EMPTY32,  # intensities
+        )
+        self._write(self._scan, values, now)
+        self._last_scan = scan
+        self._previous_scan_stamp = scan.stamp
+
+    def _write_encoders(self, now: float, reading: EncoderReading) -> None:
+        values = (
+            *header(reading.stamp, BASE_FRAME),
+            reading.stamp,
+            reading.left_ticks,
+            reading.right_ticks,
+        )
+        self._write(self._encoders, values, now)
+
+    def _write_vision(self, now: float, sample: VisionSample) -> None:
+        histogram = sample.histogram
+        values = (
+            *header(sample.stamp, BASE_FRAME),
+            sample.stamp,
+            histogram is not None,
+            self._sector_width if histogram is not None else 0.0,
+            histogram.centres if histogram is not None else _EMPTY,
+            histogram.values if histogram is not None else _EMPTY,
+        )
+        self._write(self._vision, values, now)
+        index = self._frame_sets
+        self._frame_sets += 1
+        if not sample.frames:
+            return
+        if self.images_every == 0 or index % self.images_every:
+            self.stats.frame_sets_skipped += 1
+            return
+        self._queue_images(now, sample.frames)
+
+    def _write_transition(self, transition: Transition) -> None:
+        self._state_message(
+            transition.stamp, transition.before, transition.after, transition.reason
+        )
+
+    def _state_message(self, stamp: float, before: str, after: str, reason: str) -> None:
+        values = (*header(stamp, BASE_FRAME), stamp, str(before), str(after), reason)
+        self._write(self._states, values, stamp)
+        self._state = RunState(after)
+
+    def _write_cycle(self, cycle: CycleResult, odometry: Pose2D) -> None:
+        if cycle.state != self._state:
+            # The loop did not tell (on_transition): the first cycle in the new state does.
+            self._state_message(cycle.stamp, self._state, cycle.state, "seen at this cycle")
+        now = cycle.stamp
+        self._write(self._decisions, self._decision(cycle), now)
+        command = cycle.command
+        twist = (command.speed, 0.0, 0.0, 0.0, 0.0, command.turn_rate)
+        self._write(self._cmd, twist, now)
+        self._write(self._odom, odometry_values(now, odometry, 0.0, ODOM_FRAME), now)
+
+    def _decision(self, cycle: CycleResult) -> tuple[Any, ...]:
+        scan = self._last_scan
+        plan = cycle.plan
+        laser = cycle.laser
+        vision = cycle.vision
+        if scan is None:
+            geometry: tuple[float, ...] = (math.nan,) * 5
+        else:
+            geometry = (
+                scan.stamp,
+                scan.angle_min,
+                scan.angle_increment,
+                scan.range_min,
+                scan.range_max,
+            )
+        before_plan = (
+            *header(cycle.stamp, BASE_FRAME),
+            cycle.stamp,
+            str(cycle.state),
+            cycle.command.speed,
+            cycle.command.turn_rate,
+            cycle.note,
+            cycle.guarded,
+            cycle.laser_age,
+            cycle.camera_age,
+            cycle.encoder_age,
+            *geometry,
+            laser.centres if laser is not None else _EMPTY,
+            laser.values if laser is not None else _EMPTY,
+            vision is not None,
+            vision.values if vision is not None else _EMPTY,
+            plan is not None,
+            self._planner_name,
+        )
+        if plan is None:
+            return (*before_plan, *_NO_PLAN)
+        chosen = plan.chosen
+        alley = (
+            _NO_ALLEY
+            if chosen is None
+            else (
+                chosen.start,
+                chosen.end,
+                chosen.start_angle,
+                chosen.end_angle,
+                chosen.centroid,
+                chosen.mean_passability,
+            )
+        )
+        return (
+            *before_plan,
+            plan.pod,
+            plan.raw,
+            getattr(plan, "closed", _EMPTY),  # a stage of the alleyway planner only
+            plan.filtered,
+            plan.scaled,
+            chosen is not None,
+            *alley,
+            plan.heading,
+            plan.command.speed,
+            plan.command.turn_rate,
+            plan.reason,
+        )
+
+    def _write_truth(self, now: float, pose: Pose2D, speed: float) -> None:
+        self._write(self._truth, odometry_values(now, pose, speed, WORLD_FRAME), now)
+
+
+_NO_ALLEY = (0, 0, 0.0, 0.0, 0.0, 0.0)
+_NO_PLAN = (_EMPTY, _EMPTY, _EMPTY, _EMPTY, _EMPTY, False, *_NO_ALLEY, 0.0, 0.0, 0.0, "")
+
+
+def header(stamp: float, frame: str) -> tuple[int, int, str]:
+    """``std_msgs/Header`` values: the stamp in whole ns (sec, nanosec) and the frame."""
+    sec, nanosec = divmod(nanoseconds(stamp), _NS)
+    return sec, nanosec, frame
+
+
+def odometry_values(stamp: float, pose: Pose2D, speed: float, frame: str) -> tuple[Any, ...]:
+    """``nav_msgs/Odometry`` values of a planar pose (child frame base_link) and speed."""
+    half = 0.5 * pose.yaw
+    return (
+        *header(stamp, frame),
+        BASE_FRAME,
+        pose.x,
+        pose.y,
+        0.0,
+        0.0,
+        0.0,
+        math.sin(half),
+        math.cos(half),
+        _COVARIANCE,
+        speed,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        _COVARIANCE,
+    )

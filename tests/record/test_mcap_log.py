@@ -1,0 +1,409 @@
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from navigator.config import NavigatorConfig
+from navigator.manager import CycleResult, RunState, Transition
+from navigator.record import mcap_log
+from navigator.record.mcap_log import LogWriteError, McapRecorder, image_topic
+from navigator.record.mcap_read import McapLog, run_info
+from navigator.record.recorder import VisionSample
+from navigator.types import (
+    CameraFrame,
+    EncoderReading,
+    LaserScan,
+    PolarHistogram,
+    Pose2D,
+    SteeringCommand,
+)
+
+from .conftest import IMAGES_EVERY, RecordedRun
+
+NS = 1_000_000_000
+
+
+def stamp_of(header: Any) -> float:
+    return float(header.stamp.sec) + float(header.stamp.nanosec) / NS
+
+
+def mcap_messages(path: Path) -> dict[str, list[tuple[int, Any]]]:
+    """Every message, by topic: (log time, decoded) through mcap's reader and mcap_ros2."""
+    found: dict[str, list[tuple[int, Any]]] = defaultdict(list)
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            found[channel.topic].append((message.log_time, decoded))
+    return found
+
+
+def rosbags_messages(path: Path) -> dict[str, list[tuple[int, Any]]]:
+    """The same through rosbags' AnyReader."""
+    found: dict[str, list[tuple[int, Any]]] = defaultdict(list)
+    with AnyReader([path]) as reader:
+        for connection, log_time, raw in reader.messages():
+            found[connection.topic].append((log_time, reader.deserialize(raw, connection.msgtype)))
+    for messages in found.values():  # rosbags gives log-time order, as the file has them
+        messages.sort(key=lambda item: item[0])
+    return found
+
+
+@pytest.fixture(scope="module")
+def both_readers(recorded_run: RecordedRun) -> tuple[dict[str, Any], dict[str, Any]]:
+    return mcap_messages(recorded_run.path), rosbags_messages(recorded_run.path)
+
+
+def test_the_run_was_logged_whole(recorded_run: RecordedRun) -> None:
+    capture = recorded_run.capture
+    counts = recorded_run.recorder.stats.messages
+    assert recorded_run.result.summary["outcome"] == "timeout"
+    assert counts["/scan"] == len(capture.of("scan")) > 50
+    assert counts["/encoders"] == len(capture.of("encoders")) > 200
+    assert counts["/navigator/decision"] == counts["/cmd_vel"] == counts["/odom"]
+    assert counts["/navigator/decision"] == len(capture.of("cycle"))
+    assert counts["/vision/histogram"] == len(capture.of("vision")) > 20
+    assert counts["/sim/ground_truth"] == len(capture.of("truth"))
+    assert counts["/navigator/state"] == 1  # idle -> running, seen at the first cycle
+    sets = len(capture.of("vision"))
+    assert counts[image_topic("left")] == counts[image_topic("right")] == math.ceil(sets / 2)
+    assert recorded_run.recorder.stats.inexact_scans == 0
+    assert recorded_run.recorder.stats.frame_sets_skipped == sets - math.ceil(sets / IMAGES_EVERY)
+
+
+def test_the_file_is_valid_mcap_with_its_crcs(recorded_run: RecordedRun) -> None:
+    with recorded_run.path.open("rb") as stream:
+        kinds = Counter(type(r).__name__ for r in StreamReader(stream, validate_crcs=True).records)
+    with recorded_run.path.open("rb") as stream:
+        chunks = sum(
+            type(r).__name__ == "Chunk" for r in StreamReader(stream, emit_chunks=True).records
+        )
+    with recorded_run.path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    assert summary.statistics is not None
+    assert summary.statistics.message_count == kinds["Message"]
+    assert len(summary.chunk_indexes) == chunks > 2
+    assert kinds["Footer"] == 1
+    assert {s.name for s in summary.schemas.values()} >= {
+        "sensor_msgs/msg/LaserScan",
+        "navigator_msgs/msg/Decision",
+        "sensor_msgs/msg/CompressedImage",
+    }
+    assert all(s.encoding == "ros2msg" for s in summary.schemas.values())
+    assert all(c.message_encoding == "cdr" for c in summary.channels.values())
+
+
+def test_both_readers_read_the_same_messages(
+    both_readers: tuple[dict[str, Any], dict[str, Any]],
+) -> None:
+    by_mcap, by_rosbags = both_readers
+    assert set(by_mcap) == set(by_rosbags)
+    for topic in by_mcap:
+        ours = by_mcap[topic]
+        theirs = by_rosbags[topic]
+        assert [t for t, _ in ours] == [t for t, _ in theirs], topic
+    for (_, a), (_, b) in zip(
+        by_mcap["/navigator/decision"], by_rosbags["/navigator/decision"], strict=True
+    ):
+        for field in ("stamp", "speed", "turn_rate", "state", "note", "reason", "heading"):
+            assert getattr(a, field) == getattr(b, field)
+        assert list(a.scaled) == list(b.scaled)
+        assert a.alley.start == b.alley.start
+    for (_, a), (_, b) in zip(by_mcap["/scan"], by_rosbags["/scan"], strict=True):
+        assert np.array_equal(np.array(a.ranges, dtype=np.float32), b.ranges)
+
+
+def test_scans_round_trip(
+    recorded_run: RecordedRun, both_readers: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    for by_reader in both_readers:
+        logged = by_reader["/scan"]
+        for (now, scan), (log_time, message) in zip(
+            recorded_run.capture.of("scan"), logged, strict=True
+        ):
+            assert log_time == round(now * NS)
+            assert stamp_of(message.header) == pytest.approx(scan.stamp, abs=1e-9)
+            assert message.header.frame_id == "laser"
+            ranges = np.array(message.ranges, dtype=np.float64)
+            assert np.array_equal(ranges, scan.ranges)  # whole mm in float32: exact
+            assert np.isinf(ranges).any()  # no return is written as inf (REP-117)
+            assert message.angle_min == pytest.approx(scan.angle_min)
+            assert message.angle_max == pytest.approx(scan.angle_max)
+            assert message.range_max == 8.0
+
+
+def test_decisions_round_trip(
+    recorded_run: RecordedRun, both_readers: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    cycles: list[CycleResult] = [c for c, _ in recorded_run.capture.of("cycle")]
+    for by_reader in both_readers:
+        decisions = [m for _, m in by_reader["/navigator/decision"]]
+        commands = [m for _, m in by_reader["/cmd_vel"]]
+        odometry = [m for _, m in by_reader["/odom"]]
+        assert len(decisions) == len(cycles)
+        for cycle, decision, twist, odom, (_, pose) in zip(
+            cycles, decisions, commands, odometry, recorded_run.capture.of("cycle"), strict=True
+        ):
+            assert decision.stamp == cycle.stamp
+            assert decision.speed == cycle.command.speed == twist.linear.x
+            assert decision.turn_rate == cycle.command.turn_rate == twist.angular.z
+            assert decision.state == str(cycle.state)
+            assert decision.note == cycle.note
+            assert decision.guarded == cycle.guarded
+            assert decision.camera_age == cycle.camera_age
+            assert decision.planned == (cycle.plan is not None)
+            if cycle.plan is not None:
+                assert cycle.laser is not None
+                assert list(decision.laser) == cycle.laser.values.tolist()
+                assert list(decision.fused) == cycle.plan.pod.tolist()
+                assert list(decision.scaled) == cycle.plan.scaled.tolist()
+                assert decision.reason == cycle.plan.reason
+                assert decision.alley_chosen == (cycle.plan.chosen is not None)
+            assert decision.vision_fused == (cycle.vision is not None)
+            assert odom.pose.pose.position.x == pose.x
+            assert odom.header.frame_id == "odom"
+            assert odom.child_frame_id == "base_link"
+            yaw = 2.0 * math.atan2(odom.pose.pose.orientation.z, odom.pose.pose.orientation.w)
+            assert yaw == pytest.approx(pose.yaw, abs=1e-12)
+        assert any(d.vision_fused for d in decisions)
+
+
+def test_encoders_vision_and_truth_round_trip(
+    recorded_run: RecordedRun, both_readers: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    capture = recorded_run.capture
+    for by_reader in both_readers:
+        for (_, reading), (_, message) in zip(
+            capture.of("encoders"), by_reader["/encoders"], strict=True
+        ):
+            assert (message.stamp, message.left_ticks, message.right_ticks) == (
+                reading.stamp,
+                reading.left_ticks,
+                reading.right_ticks,
+            )
+        for (_, sample), (_, message) in zip(
+            capture.of("vision"), by_reader["/vision/histogram"], strict=True
+        ):
+            assert message.stamp == sample.stamp
+            assert message.valid == (sample.histogram is not None)
+            if sample.histogram is not None:
+                assert list(message.values) == sample.histogram.values.tolist()
+                assert list(message.centres) == sample.histogram.centres.tolist()
+                assert message.sector_width == pytest.approx(math.radians(2.0))
+        for (now, pose, speed), (_, message) in zip(
+            capture.of("truth"), by_reader["/sim/ground_truth"], strict=True
+        ):
+            assert stamp_of(message.header) == pytest.approx(now, abs=1e-9)
+            assert message.pose.pose.position.y == pose.y
+            assert message.twist.twist.linear.x == speed
+
+
+def test_images_are_the_frames_as_jpeg(
+    recorded_run: RecordedRun, both_readers: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    samples: list[VisionSample] = [s for _, s in recorded_run.capture.of("vision")]
+    logged = samples[::IMAGES_EVERY]
+    by_mcap, _ = both_readers
+    left = by_mcap[image_topic("left")]
+    assert len(left) == len(logged)
+    for sample, (_, message) in zip(logged[:3], left[:3], strict=True):
+        frame = next(f for f in sample.frames if f.camera_id == "left")
+        assert message.format == "jpeg"
+        assert stamp_of(message.header) == pytest.approx(frame.stamp, abs=1e-9)
+        image = cv2.imdecode(np.frombuffer(bytes(message.data), np.uint8), cv2.IMREAD_COLOR)
+        assert image is not None
+        assert image.shape == frame.image.shape
+        error = np.abs(image.astype(np.int16) - frame.image.astype(np.int16)).mean()
+        assert error < 8.0  # lossy, but the same picture
+
+
+def test_metadata_holds_the_config_and_the_run(recorded_run: RecordedRun) -> None:
+    with McapLog(recorded_run.path) as log_file:
+        info = run_info(log_file)
+        assert log_file.warnings == []
+    assert info.config == recorded_run.config
+    assert info.planner == "alleyway"
+    assert info.course == "slalom"
+    assert info.seed == 4
+    assert info.expect_cameras is True
+    assert info.mode == "autonomous"
+    assert info.summary is not None
+    assert json.loads(info.summary["messages"])["/scan"] == len(recorded_run.capture.of("scan"))
+    assert info.summary["queue_waits"] == str(recorded_run.recorder.stats.queue_waits)
+
+
+# --- synthetic events ------------------------------------------------------------------------
+
+
+def a_scan(stamp: float) -> LaserScan:
+    ranges = np.full(361, np.inf)
+    ranges[100:120] = 2.345
+    return LaserScan(-math.pi / 2, math.pi / 360, 0.0, 8.0, ranges, stamp)
+
+
+def a_cycle(stamp: float, state: RunState) -> CycleResult:
+    return CycleResult(
+        stamp,
+        SteeringCommand(0.0, 0.0),
+        state,
+        None,
+        None,
+        None,
+        0.02,
+        math.inf,
+        0.0,
+        f"state {state}",
+    )
+
+
+def read(path: Path) -> dict[str, list[Any]]:
+    found: dict[str, list[Any]] = defaultdict(list)
+    with McapLog(path) as log_file:
+        for raw in log_file.messages():
+            found[raw.topic].append((raw.log_time, log_file.decode(raw)))
+    return found
+
+
+def test_synthetic_events_hand_checked(tmp_path: Path) -> None:
+    path = tmp_path / "synthetic.mcap"
+    recorder = McapRecorder(path, NavigatorConfig(), expect_cameras=False, course="hand")
+    recorder.on_encoders(0.0, EncoderReading(0.0, 10, -3))
+    recorder.on_scan(1.5, a_scan(1.25))
+    recorder.on_cycle(a_cycle(1.5, RunState.IDLE), Pose2D(1.0, 2.0, math.pi / 2))
+    recorder.on_transition(Transition(1.6, RunState.IDLE, RunState.RUNNING, "operator"))
+    recorder.on_scan(2.0, a_scan(1.75))
+    recorder.on_cycle(a_cycle(2.0, RunState.ESTOP), Pose2D())
+    recorder.close()
+    recorder.close()  # a second close does nothing
+    found = read(path)
+    ((log_time, encoders),) = found["/encoders"]
+    assert (log_time, encoders.left_ticks, encoders.right_ticks) == (0, 10, -3)
+    (_, first), (_, second) = found["/scan"]
+    assert (first.header.stamp.sec, first.header.stamp.nanosec) == (1, 250_000_000)
+    assert first.scan_time == 0.0
+    assert second.scan_time == pytest.approx(0.5)
+    assert first.ranges[110] == np.float32(2.345)
+    assert math.isinf(first.ranges[0])
+    states = [(m.before, m.after, m.reason, m.stamp) for _, m in found["/navigator/state"]]
+    assert states == [
+        ("idle", "running", "operator", 1.6),  # told by the loop, with its own time
+        ("running", "estop", "seen at this cycle", 2.0),  # seen at the cycle that shows it
+    ]
+    odom = found["/odom"][0][1]
+    assert odom.pose.pose.orientation.z == pytest.approx(math.sqrt(0.5))
+    decision = found["/navigator/decision"][0][1]
+    assert decision.planned is False
+    assert list(decision.laser) == []
+    assert decision.scan_stamp == 1.25
+    assert math.isinf(decision.camera_age)
+
+
+def test_images_every_zero_logs_no_images(tmp_path: Path) -> None:
+    path = tmp_path / "no-images.mcap"
+    recorder = McapRecorder(path, NavigatorConfig(), images_every=0)
+    frame = CameraFrame(0.1, "left", np.zeros((48, 64, 3), np.uint8))
+    histogram = PolarHistogram(np.zeros(3), np.ones(3))
+    for i in range(3):
+        recorder.on_vision(0.2 * i, VisionSample(0.2 * i, (frame,), histogram, None))
+    recorder.close()
+    assert recorder.stats.images == 0
+    assert recorder.stats.frame_sets_skipped == 3
+    assert image_topic("left") not in read(path)
+    assert len(read(path)["/vision/histogram"]) == 3
+
+
+def test_a_bad_path_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(LogWriteError, match=r"missing[/\\]run\.mcap: cannot create the log"):
+        McapRecorder(tmp_path / "missing" / "run.mcap", NavigatorConfig())
+
+
+def test_a_closed_recorder_refuses_events(tmp_path: Path) -> None:
+    recorder = McapRecorder(tmp_path / "closed.mcap", NavigatorConfig())
+    recorder.close()
+    with pytest.raises(LogWriteError, match="the log is closed"):
+        recorder.on_encoders(0.0, EncoderReading(0.0, 0, 0))
+
+
+def test_parameters_are_checked(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="images_every"):
+        McapRecorder(tmp_path / "a.mcap", NavigatorConfig(), images_every=-1)
+    with pytest.raises(ValueError, match="jpeg_quality"):
+        McapRecorder(tmp_path / "b.mcap", NavigatorConfig(), jpeg_quality=0)
+
+
+# --- crash safety ------------------------------------------------------------------------------
+
+WRITER = """
+import sys, math
+from pathlib import Path
+import numpy as np
+from navigator.config import NavigatorConfig
+from navigator.record.mcap_log import McapRecorder
+from navigator.types import EncoderReading, LaserScan
+recorder = McapRecorder(Path(sys.argv[1]), NavigatorConfig(), chunk_size=16 * 1024)
+ranges = np.full(361, 3.0)
+i = 0
+while True:  # until killed
+    t = i * 0.01
+    recorder.on_encoders(t, EncoderReading(t, i, i))
+    recorder.on_scan(t, LaserScan(-math.pi / 2, math.pi / 360, 0.0, 8.0, ranges, t))
+    i += 1
+"""
+
+
+def test_a_killed_run_leaves_a_log_readable_to_its_last_chunk(tmp_path: Path) -> None:
+    path = tmp_path / "killed.mcap"
+    process = subprocess.Popen([sys.executable, "-c", WRITER, str(path)])
+    try:
+        deadline = time.monotonic() + 120.0  # generous: a loaded machine starts Python slowly
+        while not (path.exists() and path.stat().st_size > 200_000):
+            assert process.poll() is None, "the writer died on its own"
+            assert time.monotonic() < deadline, "the writer wrote nothing in time"
+            time.sleep(0.05)
+    finally:
+        process.kill()
+        process.wait(timeout=60)
+    warnings: list[str] = []
+    with McapLog(path, warnings.append) as log_file:
+        assert not log_file.complete
+        counts = Counter(raw.topic for raw in log_file.messages())
+        info = run_info(log_file)
+    assert info.config == NavigatorConfig()
+    assert counts["/encoders"] > 100
+    assert abs(counts["/encoders"] - counts["/scan"]) <= 1
+    assert len(warnings) == 1
+    assert "truncated after" in warnings[0]
+    assert "read up to its last complete chunk" in warnings[0]
+
+
+def test_chunks_close_by_log_time_too(tmp_path: Path) -> None:
+    """A slow trickle of small messages still reaches the file within a second of log time."""
+    path = tmp_path / "trickle.mcap"
+    recorder = McapRecorder(path, NavigatorConfig())
+    for i in range(25):
+        recorder.on_encoders(0.1 * i, EncoderReading(0.1 * i, i, i))
+    recorder.sync()
+    # not closed: as if killed now; 2.4 s of log time -> two chunks on disk
+    with McapLog(path, lambda _: None) as log_file:
+        assert sum(1 for _ in log_file.messages()) >= 20
+    recorder.close()
+
+
+def test_writer_stats_metadata_layout() -> None:
+    stats = mcap_log.RecorderStats()
+    stats.messages["/scan"] = 2
+    assert stats.as_metadata()["messages"] == '{"/scan": 2}'
