@@ -19,7 +19,7 @@ from navigator.link.server import ServerThread
 
 
 def write_video(path: Path, frames: int = 20) -> None:
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15.0, (640, 480))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), 15.0, (640, 480))
     rng = np.random.default_rng(0)
     for _ in range(frames):
         grass = np.empty((480, 640, 3), np.uint8)

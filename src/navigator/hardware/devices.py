@@ -7,8 +7,8 @@
   Reading happens off the loop's thread because a device's ``grab`` blocks until its next
   frame (up to 1/15 s), which would otherwise hold every laser cycle behind it.
 * :class:`MotorControllerLink`: the Modbus/TCP link; it arms the controller when the run
-  starts and unwraps the controller's 32-bit encoder counters into the cumulative counts the manager's
-  odometry expects.
+  starts, and unwraps the controller's 32-bit encoder counters into the cumulative counts
+  the manager's odometry expects.
 
 Each opens its device in ``open()`` (raising the driver's error, which names the device)
 and releases it in ``close()``, which never raises.
