@@ -21,6 +21,7 @@ run:
   mode: autonomous        # or leader (follow the leader, paper section 3.2)
   planner: alleyway
   log: ""                 # an MCAP log file, e.g. runs/today.mcap ("" = no log)
+  log_images: 3           # log every n-th camera frame set (0: none)
   rrd: ""                 # a Rerun recording file ("" = none)
   live: false             # stream to a Rerun viewer (needs the `live` extra and a display)
   cycle_timeout: 0.1      # [s] without a scan, cycle anyway: the manager then stops the vehicle

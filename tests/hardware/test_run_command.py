@@ -16,6 +16,7 @@ from tests.drivers.lms200_emulator import Lms200Emulator
 from navigator.cli.main import main
 from navigator.link.modbus import MotorLink
 from navigator.link.server import ServerThread
+from navigator.record.replay import replay_log
 
 
 def write_video(path: Path, frames: int = 20) -> None:
@@ -99,9 +100,14 @@ def test_a_run_drives_the_vehicle_and_leaves_it_stopped(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     path = robot_yaml(tmp_path, scanner.port, controller.port)
+    path.write_text(path.read_text() + "run: {log: runs/drive.mcap}\n")
     assert main(["run", "--config", str(path), "--duration", "2"]) == 0
     out = capsys.readouterr().out
     assert "vehicle stopped" in out
+    # the run's log replays to the same decisions, as a simulator log does
+    report = replay_log(tmp_path / "runs" / "drive.mcap")
+    assert len(report.cycles) > 50
+    assert report.matched == len(report.cycles)
     with MotorLink.connect("127.0.0.1", controller.port) as link:
         # Mode stop came with the run's end: the controller shows it on its next tick (10 ms),
         # long before the watchdog (250 ms after the last heartbeat) could have tripped.

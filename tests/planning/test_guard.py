@@ -81,3 +81,43 @@ def test_a_point_grazing_the_margin_does_not_freeze_the_vehicle() -> None:
     graze = np.array([[-0.4, -(0.475 + 0.03)]])
     assert first_contact(graze, SteeringCommand(1.5, 0.0), VEHICLE, PARAMS) == math.inf
     assert first_contact(graze, SteeringCommand(0.0, 1.0), VEHICLE, PARAMS) < 1.0
+
+
+def reference_contact(points: np.ndarray, command: SteeringCommand) -> float:
+    """An independent sweep over every point: pose at each step, point in the footprint?"""
+    front = VEHICLE.axle_to_front + PARAMS.margin
+    rear = VEHICLE.length - VEHICLE.axle_to_front + PARAMS.margin
+    half = VEHICLE.width / 2 + PARAMS.margin
+    for k in range(round(PARAMS.horizon / PARAMS.step) + 1):
+        t = PARAMS.step * k
+        theta = command.turn_rate * t
+        if abs(command.turn_rate) < 1e-9:
+            x, y = command.speed * t, 0.0
+        else:
+            r = command.speed / command.turn_rate
+            x, y = r * math.sin(theta), r * (1 - math.cos(theta))
+        for px, py in points:
+            along = math.cos(theta) * (px - x) + math.sin(theta) * (py - y)
+            across = -math.sin(theta) * (px - x) + math.cos(theta) * (py - y)
+            if -rear <= along <= front and abs(across) <= half:
+                return t
+    return math.inf
+
+
+@given(
+    speed=st.floats(-2.5, 2.5),
+    turn_rate=st.floats(-2.0, 2.0),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_the_sweep_agrees_with_a_point_by_point_reference(
+    speed: float, turn_rate: float, seed: int
+) -> None:
+    # Points all around, near and far (the sweep skips those out of its reach), none within
+    # the margin now (where the grazing rule applies instead).
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-5.0, 5.0, size=(40, 2))
+    at_rest = SteeringCommand(0.0, 0.0)
+    clear = np.array([reference_contact(p[None, :], at_rest) == math.inf for p in points])
+    points = points[clear]
+    command = SteeringCommand(speed, turn_rate)
+    assert first_contact(points, command, VEHICLE, PARAMS) == reference_contact(points, command)

@@ -20,6 +20,7 @@ from navigator.hardware.loop import HardwareLoop
 from navigator.hardware.robot_config import RobotConfig, load_robot_config
 from navigator.manager import CycleResult, NavigationManager
 from navigator.pipeline import VisionFrontEnd
+from navigator.record.mcap_log import McapRecorder
 from navigator.record.recorder import RunRecorder
 
 
@@ -126,8 +127,30 @@ def dry_run(config_path: Path) -> int:
 
 
 def _recorders(robot: RobotConfig, nav: NavigatorConfig, cameras: bool) -> list[RunRecorder]:
-    rrd = Path(robot.run.rrd) if robot.run.rrd else None
-    return live_view_recorders(None, nav, cameras=cameras, live=robot.run.live, rrd=rrd)
+    """The MCAP log and the Rerun live view that ``robot.yaml``'s ``run`` section asks for."""
+    options = robot.run
+    recorders: list[RunRecorder] = []
+    if options.log:
+        path = Path(options.log)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            recorders.append(
+                McapRecorder(
+                    path,
+                    nav,
+                    planner=options.planner,
+                    expect_cameras=cameras,
+                    mode=options.mode,
+                    images_every=options.log_images if cameras else 0,
+                )
+            )
+        except OSError as error:
+            msg = f"run.log {path}: cannot write the log ({error})"
+            raise InputError(msg) from error
+    rrd = Path(options.rrd) if options.rrd else None
+    return recorders + live_view_recorders(
+        None, nav, cameras=cameras, live=options.live, rrd=rrd
+    )
 
 
 def run(config_path: Path, duration: float | None = None) -> int:

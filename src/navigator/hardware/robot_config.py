@@ -85,6 +85,7 @@ class RunOptions:
     mode: str = "autonomous"
     planner: str = "alleyway"
     log: str = ""  # MCAP log file ("" = none)
+    log_images: int = 3  # log every n-th camera frame set (0: none; docs/logging.md)
     rrd: str = ""  # Rerun recording file ("" = none)
     live: bool = False  # stream to a Rerun viewer
     cycle_timeout: float = 0.1  # [s] without a scan: cycle anyway (the manager then stops)
@@ -92,6 +93,9 @@ class RunOptions:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             msg = f"run.mode must be one of {', '.join(MODES)}, got {self.mode!r}"
+            raise ValueError(msg)
+        if self.log_images < 0:
+            msg = f"run.log_images must be >= 0 (0: no images), got {self.log_images}"
             raise ValueError(msg)
         if not self.cycle_timeout > 0.0:
             msg = f"run.cycle_timeout must be > 0 s, got {self.cycle_timeout}"

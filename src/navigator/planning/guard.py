@@ -51,6 +51,14 @@ def first_contact(
 
     ``points`` are (n, 2) obstacle points in ``base_link``.
     """
+    # The footprint's axle stays within speed * horizon of where it is now, so no point
+    # farther than that plus the footprint's own radius can be touched: skip those.
+    front = vehicle.axle_to_front + params.margin
+    rear = vehicle.length - vehicle.axle_to_front + params.margin
+    radius_bound = abs(command.speed) * params.horizon + np.hypot(
+        max(front, rear), vehicle.width / 2.0 + params.margin
+    )
+    points = points[np.einsum("ij,ij->i", points, points) <= radius_bound * radius_bound]
     if points.size == 0:
         return float("inf")
     steps = round(params.horizon / params.step)
