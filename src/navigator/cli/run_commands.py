@@ -148,9 +148,7 @@ def _recorders(robot: RobotConfig, nav: NavigatorConfig, cameras: bool) -> list[
             msg = f"run.log {path}: cannot write the log ({error})"
             raise InputError(msg) from error
     rrd = Path(options.rrd) if options.rrd else None
-    return recorders + live_view_recorders(
-        None, nav, cameras=cameras, live=options.live, rrd=rrd
-    )
+    return recorders + live_view_recorders(None, nav, cameras=cameras, live=options.live, rrd=rrd)
 
 
 def run(config_path: Path, duration: float | None = None) -> int:
