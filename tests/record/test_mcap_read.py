@@ -91,6 +91,21 @@ def test_the_whole_file_reads_in_file_order(
     assert {c.compression for c in chunks} == {"zstd", ""}  # images are stored as they are
 
 
+def test_the_statistics_agree_with_the_reference_reader(recorded_run: RecordedRun) -> None:
+    with recorded_run.path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    statistics = summary.statistics
+    assert statistics is not None
+    with McapLog(recorded_run.path, lambda _: None) as log_file:
+        assert log_file.message_count == statistics.message_count
+        assert log_file.start_time == statistics.message_start_time
+        assert log_file.end_time == statistics.message_end_time
+    # and they are the run's: its log times span (about) the simulated run
+    span = (statistics.message_end_time - statistics.message_start_time) / 1e9
+    assert span == pytest.approx(recorded_run.result.summary["sim_time_s"], abs=0.1)
+
+
 @pytest.mark.parametrize("fraction", [0.3, 0.6, 0.95])
 def test_a_truncated_log_reads_to_its_last_complete_chunk(
     recorded_run: RecordedRun,

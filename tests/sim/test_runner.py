@@ -73,6 +73,8 @@ def test_sim_cli_writes_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert summary["course"] == "straight"
     assert (out / "trajectory.png").stat().st_size > 10_000
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "trajectory.png"]
+    # ordinary files others may read, not the temporary files' private 0600
+    assert {(p.stat().st_mode & 0o777) for p in out.iterdir()} == {0o644}
 
 
 def test_bad_course_file_exits_2_and_writes_nothing(

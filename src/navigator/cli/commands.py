@@ -283,6 +283,7 @@ DEMO_COURSE = ("autonomous", 2)  # a generated IGVC-like course: kind and seed
 
 def demo(out: Path) -> int:
     """``navigator demo``: what ``make demo`` runs: a full-stack run on a generated course."""
+    from navigator.cli.log_commands import open_run_log  # noqa: PLC0415
     from navigator.cli.sim_commands import describe_run, simulate, write_run_outputs  # noqa: PLC0415
     from navigator.sim import generate_course  # noqa: PLC0415
 
@@ -294,16 +295,21 @@ def demo(out: Path) -> int:
         f"{len(course.obstacles)} obstacles, {len(course.potholes)} potholes) with both "
         "cameras and the laser fused, on the simulator ..."
     )
-    result = simulate(course, config, seed, "alleyway", cameras=True)
+    log_path = out / "sim" / "run.mcap"
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    log = open_run_log(log_path, course, config, seed=seed, planner="alleyway", cameras=True)
+    result = simulate(course, config, seed, "alleyway", cameras=True, recorders=[log])
     print(describe_run(result.summary))
-    written = write_run_outputs(result, course, out / "sim")
+    written = [*write_run_outputs(result, course, out / "sim"), log_path]
     print()
     figures(out / "figures")
     print()
     for path in written:
         print(f"wrote {path}")
     print(f"outputs are in {out.resolve()}: the driven path in sim/trajectory.png, the paper's")
-    print("figures 3 to 7 of one decision in figures/")
+    print("figures 3 to 7 of one decision in figures/, the run's MCAP log in sim/run.mcap")
+    print(f"next: .venv/bin/navigator replay {log_path}   (the log through the stack again)")
+    print(f"      .venv/bin/navigator plot {log_path} --at 30 --out {out / 'plot'}")
     return 0
 
 

@@ -41,12 +41,16 @@ def resolve_course(spec: str) -> Course:
     return builtin_course(spec)
 
 
+_OUTPUT_MODE = 0o644  # mkstemp makes 0600; run outputs are ordinary, shareable files
+
+
 def _atomic_write(path: Path, data: bytes) -> None:
     """Write ``path`` whole or not at all (a temporary file in the same folder, renamed)."""
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
+        Path(temporary).chmod(_OUTPUT_MODE)
         Path(temporary).replace(path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
@@ -76,6 +80,7 @@ def write_run_outputs(result: RunResult, course: Course, out: Path) -> list[Path
                 f"{s['route_length_m']:.1f} m, mean {s['mean_speed_mps']:.2f} m/s"
             ),
         )
+        Path(temporary).chmod(_OUTPUT_MODE)
         Path(temporary).replace(trajectory)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)

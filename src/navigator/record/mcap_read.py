@@ -241,7 +241,9 @@ class McapLog:
                     self._add_channel(record)
                 elif opcode == _STATISTICS:
                     (self.message_count,) = _U64.unpack_from(record, 0)
-                    self.start_time, self.end_time = struct.unpack_from("<QQ", record, 24)
+                    # message_count u64, schema u16, channel u32, attachment, metadata and
+                    # chunk counts u32: the times start at byte 26
+                    self.start_time, self.end_time = struct.unpack_from("<QQ", record, 26)
                 elif opcode == _CHUNK_INDEX:
                     offset = _U64.unpack_from(record, 16)[0]
                     self._chunk_offsets.append(offset)
