@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -13,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from navigator.atomic import replaced_atomically, write_atomically
 from navigator.cli.commands import InputError, load_config_file
 from navigator.cli.log_commands import open_run_log
 from navigator.config import NavigatorConfig
@@ -41,35 +41,17 @@ def resolve_course(spec: str) -> Course:
     return builtin_course(spec)
 
 
-_OUTPUT_MODE = 0o644  # mkstemp makes 0600; run outputs are ordinary, shareable files
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``path`` whole or not at all (a temporary file in the same folder, renamed)."""
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-        Path(temporary).chmod(_OUTPUT_MODE)
-        Path(temporary).replace(path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def write_run_outputs(result: RunResult, course: Course, out: Path) -> list[Path]:
     """``summary.json`` and ``trajectory.png`` into ``out``, each written atomically."""
     from navigator.viz.course_figure import save_course_png  # noqa: PLC0415 -- plotting only here
 
     out.mkdir(parents=True, exist_ok=True)
     summary = out / "summary.json"
-    _atomic_write(summary, (json.dumps(result.summary, indent=2) + "\n").encode())
+    write_atomically(summary, (json.dumps(result.summary, indent=2) + "\n").encode())
     trajectory = out / "trajectory.png"
-    handle, temporary = tempfile.mkstemp(dir=out, prefix=".trajectory.", suffix=".png")
-    os.close(handle)
-    try:
-        rows = result.trajectory
-        s = result.summary
+    rows = result.trajectory
+    s = result.summary
+    with replaced_atomically(trajectory) as temporary:
         save_course_png(
             course,
             temporary,
@@ -80,11 +62,6 @@ def write_run_outputs(result: RunResult, course: Course, out: Path) -> list[Path
                 f"{s['route_length_m']:.1f} m, mean {s['mean_speed_mps']:.2f} m/s"
             ),
         )
-        Path(temporary).chmod(_OUTPUT_MODE)
-        Path(temporary).replace(trajectory)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
     return [summary, trajectory]
 
 

@@ -33,8 +33,6 @@ import contextlib
 import difflib
 import itertools
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +40,7 @@ from typing import Any, ClassVar, NoReturn
 
 import yaml
 
+from navigator.atomic import write_atomically
 from navigator.types import Pose2D
 
 FORMAT = "navigator-course/1"
@@ -685,21 +684,7 @@ def write_course(course: Course, path: Path | str) -> None:
     path = Path(path)
     text = course_to_yaml(course)
     try:
-        fd, temp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        write_atomically(path, text.encode("utf-8"))
     except OSError as error:
         msg = f"cannot write course file: {error}"
         raise CourseError(msg, where=str(path)) from error
-    temp = Path(temp_name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        temp.chmod(0o644)  # mkstemp makes 0600; a course is an ordinary, shareable file
-        temp.replace(path)
-    except BaseException as error:
-        temp.unlink(missing_ok=True)
-        if isinstance(error, OSError):
-            msg = f"cannot write course file: {error}"
-            raise CourseError(msg, where=str(path)) from error
-        raise
