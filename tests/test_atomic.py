@@ -16,10 +16,15 @@ def test_a_written_file_is_whole_and_shareable(tmp_path: Path) -> None:
 def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> None:
     path = tmp_path / "trajectory.png"
     path.write_bytes(b"old")
-    with pytest.raises(RuntimeError, match="plot failed"), replaced_atomically(path) as temporary:
-        assert temporary.suffix == ".png"  # writers that choose the format by it still can
-        temporary.write_bytes(b"half")
-        msg = "plot failed"
-        raise RuntimeError(msg)
+
+    def half_written_plot() -> None:
+        with replaced_atomically(path) as temporary:
+            assert temporary.suffix == ".png"  # writers that choose the format by it still can
+            temporary.write_bytes(b"half")
+            msg = "plot failed"
+            raise RuntimeError(msg)
+
+    with pytest.raises(RuntimeError, match="plot failed"):
+        half_written_plot()
     assert path.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["trajectory.png"]
