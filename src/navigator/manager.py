@@ -53,7 +53,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -77,6 +77,8 @@ from navigator.types import (
 )
 
 log = logging.getLogger("navigator.manager")
+
+GUARD_NOTE = "footprint guard: slowed or stopped"
 
 
 class RunState(enum.StrEnum):
@@ -276,34 +278,32 @@ class NavigationManager:
         laser_age = now - self._laser.stamp if self._laser is not None else math.inf
         camera_age = now - self._vision.stamp if self._vision is not None else math.inf
         encoder_age = now - self._encoder_stamp
-        stop = SteeringCommand(0.0, 0.0)
-
         target = self._target_report(now) if self.mode == Mode.LEADER else None
-
-        def stopped(note: str) -> CycleResult:
-            return CycleResult(
-                now,
-                stop,
-                self.state,
-                None,
-                None,
-                None,
-                laser_age,
-                camera_age,
-                encoder_age,
-                note,
-                target=target,
-            )
-
+        # A stop, on nothing: each outcome below replaces what it has.
+        base = CycleResult(
+            now,
+            SteeringCommand(0.0, 0.0),
+            self.state,
+            None,
+            None,
+            None,
+            laser_age,
+            camera_age,
+            encoder_age,
+            "",
+            target=target,
+        )
         if self.state != RunState.RUNNING:
-            return stopped(f"state {self.state}")
+            return replace(base, note=f"state {self.state}")
         if self._laser is None or laser_age > p.laser_stale:
-            return stopped(f"laser stale ({laser_age:.2f} s > {p.laser_stale} s): stop")
+            return replace(base, note=f"laser stale ({laser_age:.2f} s > {p.laser_stale} s): stop")
         if encoder_age > p.encoder_stale:
-            return stopped(f"encoders stale ({encoder_age:.2f} s > {p.encoder_stale} s): stop")
-        laser = self._laser.histogram
+            note = f"encoders stale ({encoder_age:.2f} s > {p.encoder_stale} s): stop"
+            return replace(base, note=note)
+        base = replace(base, laser=self._laser.histogram)
         if target is not None:
-            return self._follow(now, target, laser, (laser_age, camera_age, encoder_age))
+            return self._follow(base, target)
+        laser = self._laser.histogram
         vision = (
             self._vision.histogram
             if self._vision is not None and camera_age <= p.camera_stale
@@ -319,27 +319,21 @@ class NavigationManager:
                 # Keep the arc: scale both, as the wheels' saturation does.
                 scale = p.degraded_speed / command.speed
                 command = SteeringCommand(command.speed * scale, command.turn_rate * scale)
-        command, guarded = guarded_command(
-            command,
-            self.guard_points(),
-            self.config.vehicle,
-            p.guard,
-            self.config.steering.max_turn_rate,
-        )
+        command, guarded = self._guarded(command, None)
         if guarded:
-            note = (note + "; " if note else "") + "footprint guard: slowed or stopped"
-        return CycleResult(
-            now,
+            note = (note + "; " if note else "") + GUARD_NOTE
+        return replace(base, command=command, vision=vision, plan=plan, note=note, guarded=guarded)
+
+    def _guarded(
+        self, command: SteeringCommand, target: TargetEstimate | None
+    ) -> tuple[SteeringCommand, bool]:
+        """The footprint guard on ``command`` (the followed target's points left out)."""
+        return guarded_command(
             command,
-            self.state,
-            laser,
-            vision,
-            plan,
-            laser_age,
-            camera_age,
-            encoder_age,
-            note,
-            guarded,
+            self.guard_points(target),
+            self.config.vehicle,
+            self.params.guard,
+            self.config.steering.max_turn_rate,
         )
 
     def _target_report(self, now: float) -> TargetReport:
@@ -352,29 +346,10 @@ class NavigationManager:
             estimate.lost, estimate, position, math.hypot(*position), math.atan2(y, x)
         )
 
-    def _follow(
-        self,
-        now: float,
-        target: TargetReport,
-        laser: PolarHistogram,
-        ages: tuple[float, float, float],
-    ) -> CycleResult:
+    def _follow(self, base: CycleResult, target: TargetReport) -> CycleResult:
         """Leader mode, with fresh laser and encoders: follow the target, or stop if lost."""
-        laser_age, camera_age, encoder_age = ages
         if target.lost or target.estimate is None or target.position_base is None:
-            return CycleResult(
-                now,
-                SteeringCommand(0.0, 0.0),
-                self.state,
-                laser,
-                None,
-                None,
-                laser_age,
-                camera_age,
-                encoder_age,
-                "leader: target lost: stop",
-                target=target,
-            )
+            return replace(base, note="leader: target lost: stop")
         yaw = self.odometry.pose.yaw
         c, s = math.cos(yaw), math.sin(yaw)
         vx, vy = target.estimate.velocity
@@ -385,27 +360,8 @@ class NavigationManager:
             self.config.leader,
             self.config.steering.max_turn_rate,
         )
-        command, guarded = guarded_command(
-            command,
-            self.guard_points(target.estimate),
-            self.config.vehicle,
-            self.params.guard,
-            self.config.steering.max_turn_rate,
-        )
+        command, guarded = self._guarded(command, target.estimate)
         note = f"leader: following at {target.distance:.2f} m"
         if guarded:
-            note += "; footprint guard: slowed or stopped"
-        return CycleResult(
-            now,
-            command,
-            self.state,
-            laser,
-            None,
-            None,
-            laser_age,
-            camera_age,
-            encoder_age,
-            note,
-            guarded,
-            target,
-        )
+            note += f"; {GUARD_NOTE}"
+        return replace(base, command=command, note=note, guarded=guarded)
