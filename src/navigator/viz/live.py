@@ -60,7 +60,8 @@ from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import fuse_histograms, sector_layout
 from navigator.geometry.grid import grid_from_params
 from navigator.record.recorder import VisionSample
-from navigator.sim.course import Barrel, Box, Course
+from navigator.sim.course import Course
+from navigator.sim.shapes import course_solids
 from navigator.types import (
     CameraFrame,
     EncoderReading,
@@ -377,42 +378,28 @@ class RerunRecorder:
             ),
             static=True,
         )
-        barrels = [o for o in course.obstacles if isinstance(o, Barrel)]
-        if barrels:
+        solids = course_solids(course)  # walls as one box per segment, as the judge sees them
+        circles, boxes = solids.circles, solids.boxes
+        if len(circles):
             log(
                 "world/course/barrels",
                 rr.Cylinders3D(
-                    lengths=[b.height for b in barrels],
-                    radii=[b.radius for b in barrels],
-                    centers=[[b.x, b.y, b.height / 2] for b in barrels],
+                    lengths=circles[:, 3],
+                    radii=circles[:, 2],
+                    centers=np.column_stack((circles[:, :2], circles[:, 3] / 2)),
                     colors=[(244, 123, 32)],
                     fill_mode="solid",
                 ),
                 static=True,
             )
-        boxes: list[tuple[float, float, float, float, float, float]] = []  # cx cy hl hw yaw h
-        for obstacle in course.obstacles:
-            if isinstance(obstacle, Box):
-                boxes.append(
-                    (
-                        obstacle.x,
-                        obstacle.y,
-                        obstacle.length / 2,
-                        obstacle.width / 2,
-                        obstacle.yaw,
-                        obstacle.height,
-                    )
-                )
-            elif not isinstance(obstacle, Barrel):
-                boxes.extend((*box, obstacle.height) for box in obstacle.segment_boxes())
-        if boxes:
+        if len(boxes):
             log(
                 "world/course/boxes",
                 rr.Boxes3D(
-                    centers=[[b[0], b[1], b[5] / 2] for b in boxes],
-                    half_sizes=[[b[2], b[3], b[5] / 2] for b in boxes],
+                    centers=np.column_stack((boxes[:, :2], boxes[:, 5] / 2)),
+                    half_sizes=np.column_stack((boxes[:, 2:4], boxes[:, 5] / 2)),
                     rotation_axis_angles=[
-                        rr.RotationAxisAngle([0, 0, 1], radians=b[4]) for b in boxes
+                        rr.RotationAxisAngle([0, 0, 1], radians=yaw) for yaw in boxes[:, 4]
                     ],
                     colors=[(139, 90, 43)],
                     fill_mode="solid",
