@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from collections.abc import Sequence
@@ -24,6 +25,15 @@ DEFAULT_REAL_SCANS = Path("../shared/data/laser/csail-robotlaser1/csail.log")
 
 class InputError(ValueError):
     """A command-line argument that cannot be used; the message says which and why."""
+
+
+def add_config_argument(parser: argparse.ArgumentParser) -> None:
+    """The ``--config`` option of every command that runs the stack."""
+    parser.add_argument(
+        "--config",
+        type=Path,
+        help="YAML file of parameter overrides (any field of navigator.config; see the README)",
+    )
 
 
 def load_config_file(path: Path | None) -> NavigatorConfig:

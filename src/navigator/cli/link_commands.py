@@ -9,7 +9,7 @@ import math
 import signal
 from pathlib import Path
 
-from navigator.cli.commands import InputError, load_config_file
+from navigator.cli.commands import InputError, add_config_argument, load_config_file
 from navigator.link.registers import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_WATCHDOG, UNIT_ID
 
 
@@ -145,9 +145,7 @@ def add_link_commands(
     controller.add_argument(
         "-v", "--verbose", action="store_true", help="print one status line per second"
     )
-    controller.add_argument(
-        "--config", type=Path, help="YAML file of parameter overrides (docs/configuration.md)"
-    )
+    add_config_argument(controller)
     controller.set_defaults(
         run=lambda a: motor_controller(
             host=a.host,

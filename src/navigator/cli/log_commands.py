@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from navigator.cli.commands import InputError, load_config_file
+from navigator.cli.commands import InputError, add_config_argument, load_config_file
 from navigator.record.mcap_log import DEFAULT_IMAGES_EVERY, McapRecorder, image_topic
 from navigator.record.mcap_read import (
     CycleEvent,
@@ -443,9 +443,7 @@ def add_log_commands(
     )
     _add_log_images(logging_bench)
     logging_bench.add_argument("--json", action="store_true", help="print the report as JSON")
-    logging_bench.add_argument(
-        "--config", type=Path, help="YAML file of parameter overrides (docs/configuration.md)"
-    )
+    add_config_argument(logging_bench)
     logging_bench.set_defaults(
         run=lambda a: bench_logging(
             course_spec=a.course,

@@ -55,12 +55,6 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
 )
 
 
-def _add_config(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--config", type=Path, help="YAML file of parameter overrides (docs/configuration.md)"
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line."""
     parser = argparse.ArgumentParser(
@@ -109,7 +103,7 @@ def _add_core_commands(
     decide.add_argument("--json", action="store_true", help="print the decision as JSON")
     decide.add_argument("--plot", type=Path, help="write figures 3, 6 and 7 of it to this PNG")
     decide.add_argument("--planner", default="alleyway", help="planner name (default alleyway)")
-    _add_config(decide)
+    commands.add_config_argument(decide)
     decide.set_defaults(
         run=lambda a: commands.decide(
             a.scan,
@@ -125,7 +119,7 @@ def _add_core_commands(
 
     figures = sub.add_parser("figures", help="the paper's figures on a built-in scene, as PNGs")
     figures.add_argument("--out", type=Path, required=True, help="folder for the PNGs")
-    _add_config(figures)
+    commands.add_config_argument(figures)
     figures.set_defaults(run=lambda a: commands.figures(a.out, config_path=a.config))
 
     core = bench_sub.add_parser("core", help="scan -> command wall time, one thread")
@@ -137,7 +131,7 @@ def _add_core_commands(
         help=f"CARMEN log to time (default {commands.DEFAULT_REAL_SCANS} when present, "
         "else built-in scenes)",
     )
-    _add_config(core)
+    commands.add_config_argument(core)
     core.set_defaults(
         run=lambda a: commands.bench_core(
             as_json=a.json, repeats=a.repeats, scans_path=a.scans, config_path=a.config
@@ -178,7 +172,7 @@ def _add_sim_commands(
         "--rrd", type=Path, metavar="FILE", help="save the run as a Rerun recording (.rrd)"
     )
     log_commands.add_sim_log_options(simulate)
-    _add_config(simulate)
+    commands.add_config_argument(simulate)
     simulate.set_defaults(
         run=lambda a: sim_commands.sim(
             a.course,
@@ -222,7 +216,7 @@ def _add_sim_commands(
     courses.add_argument(
         "--no-cameras", action="store_true", help="laser only: no rendering, no vision"
     )
-    _add_config(courses)
+    commands.add_config_argument(courses)
     courses.set_defaults(
         run=lambda a: sim_commands.bench_courses(
             kind=a.kind,

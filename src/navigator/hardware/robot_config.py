@@ -7,7 +7,7 @@ example; ``docs/hardware.md`` explains each entry)::
     cameras:          {left: /dev/video0, right: /dev/video2}
     motor_controller: {host: 192.168.0.10, port: 5020}
     run:              {mode: autonomous, planner: alleyway, log: runs/today.mcap}
-    navigator:        # any entry of the parameter file (docs/configuration.md)
+    navigator:        # any entry of a parameter file (a field of navigator.config)
       steering: {max_speed: 1.5}
 
 Every section and key is optional (defaults below) but every key named must exist; errors
