@@ -24,11 +24,12 @@ from collections.abc import Sequence
 from navigator.drivers.camera import CameraRig
 from navigator.drivers.lms200 import Lms200, Lms200Params, Lms200TimeoutError
 from navigator.link.modbus import MotorLink
+from navigator.perception.odometry import tick_step
 from navigator.types import CameraFrame, EncoderReading, LaserScan, SteeringCommand
 
 log = logging.getLogger("navigator.run")
 
-_COUNTER_MODULUS = 1 << 32  # the controller's encoder registers are int32
+_COUNTER_BITS = 32  # the controller's encoder registers are int32
 
 
 class ScannerDevice:
@@ -141,12 +142,11 @@ class MotorControllerLink:
         reading = self._connected().read_status().encoders
         raw = (reading.left_ticks, reading.right_ticks)
         if self._raw is not None:
-            # The difference modulo 2^32, taken as the signed step: a wrap is a small step.
-            steps = [
-                (now - before + _COUNTER_MODULUS // 2) % _COUNTER_MODULUS - _COUNTER_MODULUS // 2
+            left, right = (
+                tick_step(now, before, _COUNTER_BITS)
                 for now, before in zip(raw, self._raw, strict=True)
-            ]
-            self._counts = (self._counts[0] + steps[0], self._counts[1] + steps[1])
+            )
+            self._counts = (self._counts[0] + left, self._counts[1] + right)
         else:
             self._counts = raw
         self._raw = raw

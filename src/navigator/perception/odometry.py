@@ -29,6 +29,20 @@ from navigator.config import ConfigError, OdometryParams
 from navigator.types import EncoderReading, Pose2D, Twist
 
 
+def tick_step(new: int, old: int, counter_bits: int | None = None) -> int:
+    """The counts from ``old`` to ``new``.
+
+    For counters ``counter_bits`` wide that wrap, the step is taken modulo
+    ``2**counter_bits`` as signed: a wrap is a small step, not a huge one.
+    """
+    difference = new - old
+    if counter_bits is None:
+        return difference
+    modulus = 1 << counter_bits
+    half = modulus >> 1
+    return (difference + half) % modulus - half
+
+
 class OdometryError(ValueError):
     """Encoder data that cannot be integrated; the message says which reading and why."""
 
@@ -153,12 +167,7 @@ class Odometry:
         return self._twist
 
     def _delta(self, new: int, old: int) -> int:
-        difference = new - old
-        if self._counter_bits is None:
-            return difference
-        modulus = 1 << self._counter_bits
-        half = modulus >> 1
-        return (difference + half) % modulus - half
+        return tick_step(new, old, self._counter_bits)
 
     def update(self, reading: EncoderReading) -> OdometryEstimate:
         """Integrate one reading; returns the pose and twist at its stamp.
