@@ -120,6 +120,7 @@ class Judge:
             discs, reach=self.footprint.bound + self.params.clearance_horizon
         )
         self._leader = LeaderTrack(course.leader) if course.leader is not None else None
+        self._leader_position: tuple[float, float] | None = None
         self._potholes = [(p.x, p.y, p.radius) for p in course.potholes]
         # Wheel points lie within this of base_link: the caster is the farthest.
         wheel_reach = max(self.vehicle.caster_offset, self.vehicle.track / 2)
@@ -154,6 +155,11 @@ class Judge:
         whoever drives the follower).
         """
         return self._min_clearance
+
+    @property
+    def leader_position(self) -> tuple[float, float] | None:
+        """Where the leader was at the last step (None: the course has no leader)."""
+        return self._leader_position
 
     @property
     def route_length_m(self) -> float:
@@ -200,12 +206,14 @@ class Judge:
         if not (math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.yaw)):
             return self._end(Outcome.ERROR, f"the vehicle pose is not finite: {pose}")
         self._time = t
+        if self._leader is not None:
+            self._leader_position = self._leader.position(t)
         window = self.params.progress_window
         self._progress, _ = self._route.project(
             pose.x, pose.y, self._progress - window, self._progress + window
         )
         outcome = (
-            self._collision(t, pose)
+            self._collision(pose)
             or self._pothole(pose)
             or self._out_of_lane(pose)
             or self._finished(pose)
@@ -222,7 +230,7 @@ class Judge:
         self._detail = detail
         return outcome
 
-    def _collision(self, t: float, pose: Pose2D) -> Outcome | None:
+    def _collision(self, pose: Pose2D) -> Outcome | None:
         fp = self.footprint
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         near = self._solid_grid.near(pose.x + c * fp.centre_x, pose.y + s * fp.centre_x)
@@ -238,8 +246,8 @@ class Judge:
                 source = self._sources[i]
                 kind = self.course.obstacles[source].kind
                 return self._end(Outcome.COLLISION, f"footprint hit obstacles[{source}] ({kind})")
-        if self._leader is not None:
-            lx, ly = self._leader.position(t)
+        if self._leader is not None and self._leader_position is not None:
+            lx, ly = self._leader_position
             if footprint_circle_gap(fp, pose, lx, ly, self._leader.leader.radius) <= 0.0:
                 return self._end(
                     Outcome.COLLISION, f"footprint hit the leader at ({lx:.2f}, {ly:.2f})"

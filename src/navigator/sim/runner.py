@@ -45,7 +45,6 @@ from navigator.record.recorder import Recorders, VisionSample
 from navigator.sim.course import Course
 from navigator.sim.judge import Judge, Outcome
 from navigator.sim.lidar import SimulatedLms200
-from navigator.sim.shapes import LeaderTrack
 from navigator.sim.vehicle import DiffDrivePlant, MotorPlantParams
 from navigator.types import FloatArray, LaserScan, Pose2D, SteeringCommand
 
@@ -177,7 +176,6 @@ class ClosedLoop:
         self.vision_times: list[float] = []
         self.rows: list[tuple[float, float, float, float, float]] = []
         self.path_length = 0.0
-        self.leader = LeaderTrack(course.leader) if course.leader is not None else None
         self.follow_errors: list[float] = []  # [m] |distance - follow_distance| per step
         self.target_lost_s = 0.0
         self._last_cycle: CycleResult | None = None
@@ -251,11 +249,11 @@ class ClosedLoop:
                 self.rows.append((t, pose.x, pose.y, pose.yaw, plant.twist.linear))
                 for recorder in self.recorders:
                     recorder.on_truth(t, pose, plant.twist.linear)
-            if self.leader is not None:
-                lx, ly = self.leader.position(t)
-                distance = math.hypot(lx - pose.x, ly - pose.y)
-                self.follow_errors.append(abs(distance - self.leader.leader.follow_distance))
             outcome = self.judge.step(t, pose)
+            leader = self.judge.leader_position
+            if leader is not None and self.course.leader is not None:
+                distance = math.hypot(leader[0] - pose.x, leader[1] - pose.y)
+                self.follow_errors.append(abs(distance - self.course.leader.follow_distance))
             if progress is not None and step % 500 == 0:
                 progress(t, self.judge.progress_m)
         pose = plant.pose
@@ -303,7 +301,7 @@ class ClosedLoop:
         if self.vision_times:
             summary["vision_time_ms"] = _median_p99_ms(self.vision_times)
         summary["mode"] = str(self.mode)
-        if self.leader is not None:
+        if self.course.leader is not None:
             errors = self.follow_errors
             summary["follow_error_m"] = float(np.mean(errors)) if errors else None
             summary["follow_error_max_m"] = float(np.max(errors)) if errors else None
