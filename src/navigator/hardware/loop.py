@@ -29,7 +29,7 @@ from typing import Protocol
 
 from navigator.manager import CycleResult, NavigationManager
 from navigator.pipeline import VisionFrontEnd
-from navigator.record.recorder import Recorders, VisionSample
+from navigator.record.recorder import ManagerFeed, Recorders, VisionSample
 from navigator.types import CameraFrame, EncoderReading, LaserScan, SteeringCommand
 
 log = logging.getLogger("navigator.run")
@@ -101,19 +101,16 @@ class HardwareLoop:
         self.motor = motor
         self.cameras = cameras
         self.vision = vision
-        self.recorders = recorders
+        self.feed = ManagerFeed(manager, recorders)
         self.cycle_timeout = cycle_timeout
         self.clock = clock
         self.passes = self.scans = self.frame_sets = 0
 
     def step(self) -> CycleResult:
         """One pass (module docstring); returns the cycle's result."""
-        manager = self.manager
+        feed = self.feed
         reading = self.motor.encoders()
-        now = self.clock()
-        manager.on_encoders(reading)
-        for recorder in self.recorders:
-            recorder.on_encoders(now, reading)
+        feed.encoders(self.clock(), reading)
         if self.cameras is not None and self.vision is not None:
             frames = tuple(self.cameras.new_frames())
             if frames:
@@ -121,21 +118,13 @@ class HardwareLoop:
                 histogram = output.histogram.histogram if output.result.usable else None
                 # The set is as old as its oldest frame.
                 sample = VisionSample(min(f.stamp for f in frames), frames, histogram, output)
-                manager.on_vision(sample.stamp, histogram)
+                feed.vision(self.clock(), sample)
                 self.frame_sets += 1
-                for recorder in self.recorders:
-                    recorder.on_vision(self.clock(), sample)
         scan = self.laser.read_scan(self.cycle_timeout)
-        now = self.clock()
         if scan is not None:
-            manager.on_scan(scan)
             self.scans += 1
-        cycle = manager.cycle(now)
+        cycle = feed.cycle(self.clock(), scan)
         self.motor.send(cycle.command)
-        for recorder in self.recorders:
-            if scan is not None:
-                recorder.on_scan(now, scan)
-            recorder.on_cycle(cycle, manager.odometry.pose)
         self.passes += 1
         return cycle
 

@@ -6,11 +6,13 @@ same events to a fresh manager in the same order reproduces the run's decisions 
 which is what ``navigator replay`` does.
 
 Recorders do their own I/O; the loops that call them (the simulator and ``navigator run``)
-only call. This module holds the protocol and a no-op base; it does no I/O itself.
+only call, through :class:`ManagerFeed`, which holds that order in one place. This module
+holds the protocol, a no-op base and the feed; it does no I/O itself.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -18,7 +20,7 @@ from typing import TYPE_CHECKING, Protocol
 from navigator.types import CameraFrame, EncoderReading, LaserScan, PolarHistogram, Pose2D
 
 if TYPE_CHECKING:
-    from navigator.manager import CycleResult
+    from navigator.manager import CycleResult, NavigationManager
     from navigator.pipeline import VisionOutput
 
 
@@ -87,3 +89,42 @@ class NullRecorder:
 
 
 Recorders = Sequence[RunRecorder]
+
+
+class ManagerFeed:
+    """A manager and its recorders, fed together.
+
+    Each sample reaches the recorders as it reaches the manager, in the order replay
+    reproduces (module docstring).
+    """
+
+    def __init__(self, manager: NavigationManager, recorders: Recorders = ()) -> None:
+        self.manager = manager
+        self.recorders = recorders
+        self.cycle_seconds = 0.0  # [s] wall time of the last cycle's manager work alone
+
+    def encoders(self, now: float, reading: EncoderReading) -> None:
+        """Encoder counts arrived."""
+        self.manager.on_encoders(reading)
+        for recorder in self.recorders:
+            recorder.on_encoders(now, reading)
+
+    def vision(self, now: float, sample: VisionSample) -> None:
+        """A vision result arrived."""
+        self.manager.on_vision(sample.stamp, sample.histogram)
+        for recorder in self.recorders:
+            recorder.on_vision(now, sample)
+
+    def cycle(self, now: float, scan: LaserScan | None) -> CycleResult:
+        """A scan arrived (None: none came in time): one navigation cycle on it."""
+        manager = self.manager
+        began = time.perf_counter()
+        if scan is not None:
+            manager.on_scan(scan)
+        cycle = manager.cycle(now)
+        self.cycle_seconds = time.perf_counter() - began
+        for recorder in self.recorders:
+            if scan is not None:
+                recorder.on_scan(now, scan)
+            recorder.on_cycle(cycle, manager.odometry.pose)
+        return cycle

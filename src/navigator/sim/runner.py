@@ -41,7 +41,7 @@ import numpy as np
 from navigator.config import NavigatorConfig
 from navigator.control.motor import MotorController
 from navigator.manager import CycleResult, ManagerParams, Mode, NavigationManager, RunState
-from navigator.record.recorder import Recorders, VisionSample
+from navigator.record.recorder import ManagerFeed, Recorders, VisionSample
 from navigator.sim.course import Course
 from navigator.sim.judge import Judge, Outcome
 from navigator.sim.lidar import SimulatedLms200
@@ -162,6 +162,7 @@ class ClosedLoop:
         self.manager = NavigationManager(
             config, planner, manager_params, expect_cameras=vision is not None, mode=self.mode
         )
+        self.feed = ManagerFeed(self.manager, recorders)
         start = Pose2D(course.start.x, course.start.y, course.start.yaw)
         self.plant = DiffDrivePlant(
             config.vehicle, config.pid, config.odometry, start, self.p.plant
@@ -200,23 +201,14 @@ class ClosedLoop:
 
     def _navigate(self, t: float) -> None:
         """Deliver what has arrived by ``t``; each scan triggers one navigation cycle."""
-        manager = self.manager
+        feed = self.feed
         while self.visions and self.visions[0][0] <= t + _EPS:
-            _, sample = self.visions.popleft()
-            manager.on_vision(sample.stamp, sample.histogram)
-            for recorder in self.recorders:
-                recorder.on_vision(t, sample)
+            feed.vision(t, self.visions.popleft()[1])
         while self.scans and self.scans[0][0] <= t + _EPS:
-            _, scan = self.scans.popleft()
-            began = time.perf_counter()
-            manager.on_scan(scan)
-            cycle = manager.cycle(t)
-            self.cycle_times.append(time.perf_counter() - began)
+            cycle = feed.cycle(t, self.scans.popleft()[1])
+            self.cycle_times.append(feed.cycle_seconds)
             self._count_lost(cycle, t)
             self.commands.append((t + self.p.link_latency, cycle.command))
-            for recorder in self.recorders:
-                recorder.on_scan(t, scan)
-                recorder.on_cycle(cycle, manager.odometry.pose)
         while self.commands and self.commands[0][0] <= t + _EPS:
             _, command = self.commands.popleft()
             self.motor.command(command, t)
@@ -234,9 +226,7 @@ class ClosedLoop:
             t = step * dt
             self._sense(t)
             encoders = plant.encoders(t)
-            self.manager.on_encoders(encoders)
-            for recorder in self.recorders:
-                recorder.on_encoders(t, encoders)
+            self.feed.encoders(t, encoders)
             self._navigate(t)
             output = self.motor.step(t, encoders)
             before = plant.pose
