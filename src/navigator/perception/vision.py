@@ -23,8 +23,11 @@ releases the GIL inside its calls):
      neighbourhood), or
    - orange (construction barrels), a fixed test that does not depend on the grass model.
 
-   The tests are thresholds on whole image planes combined with bitwise operations (all
-   vectorised OpenCV calls; a threshold is several times cheaper than a look-up table).
+   The frame is resized, converted to HSV and box-filtered by OpenCV; the whiteness plane,
+   the grass model's histograms and the tests themselves are each one compiled pass over
+   the pixels (numba, :mod:`navigator.jit`), in place of some twenty whole-plane OpenCV
+   calls that each read and wrote a plane. The tests hold them to the plane-wise
+   formulation bit for bit (tests/perception/test_vision_kernels.py).
    A frame that is mostly black or blown out gives *no usable evidence* (its status says
    so) and its ground counts as unknown, never as free.
 2. **to ground**: each mask is remapped straight into the grid's sub-cell pixels (cell size
@@ -63,6 +66,7 @@ import numpy.typing as npt
 from navigator.config import CameraRigParams, GridParams, VisionParams
 from navigator.geometry.camera import PinholeCamera, rig_from_params
 from navigator.geometry.grid import base_from_grid_pixel, grid_from_params
+from navigator.jit import compiled
 from navigator.types import (
     BoolArray,
     CameraFrame,
@@ -74,8 +78,9 @@ from navigator.types import (
 )
 
 Int16Array = npt.NDArray[np.int16]
+Int32Array = npt.NDArray[np.int32]
 
-_MAX_SUBCELLS = 15  # a block's sum, 255 x subcells**2, must fit 16 bits
+_MAX_SUBCELLS = 15  # sub-cells of 4 mm at 6 cm cells: far finer than any pixel's footprint
 _OUTSIDE = -16.0  # a remap coordinate outside every image: nothing is sampled there
 
 
@@ -247,28 +252,31 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
         msg = f"{where}: frame size {width} x {height} is not divisible by downsample {factor}"
         raise FrameError(msg)
     small = (
-        cv2.resize(image, (width // factor, height // factor), interpolation=cv2.INTER_AREA)
+        cv2.resize(image, (width // factor, height // factor), interpolation=_area_method(factor))
         if factor > 1
         else np.ascontiguousarray(image)
     )
-    hue, saturation, value = (_u8(p) for p in cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV)))
+    hsv = _u8(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
     # the frame's statistics come from a sparse, regular sample of pixels
     step = params.sample_step
-    sample = (slice(step // 2, None, step), slice(step // 2, None, step))
-    unusable = _unusable_status(saturation[sample], value[sample], params)
+    sample = hsv[step // 2 :: step, step // 2 :: step]
+    unusable = _unusable_status(sample[..., 1], sample[..., 2], params)
     if unusable is not None:
         return Segmentation(unusable, None, None)
     # whiteness W = V - S, stored as W / 2 + 128 so that dull grass (S > V) is not clipped
-    whiteness = _u8(cv2.addWeighted(value, 0.5, saturation, -0.5, _WHITENESS_OFFSET))
+    whiteness = np.empty(hsv.shape[:2], dtype=np.uint8)
+    _whiteness_plane(hsv.reshape(-1), whiteness.reshape(-1))
     # local contrast: the whiteness of a small neighbourhood (a line is wider than a grass
-    # blade) above that of the surrounding window, i.e. a top-hat of W
+    # blade) above that of the surrounding window, i.e. a top-hat of W (clipped at 0)
     smooth = (params.white_local_smooth, params.white_local_smooth)
     window = (params.white_local_window, params.white_local_window)
-    contrast = _u8(cv2.subtract(cv2.blur(whiteness, smooth), cv2.blur(whiteness, window)))
-    grass = estimate_grass(hue[sample], saturation[sample], value[sample], contrast[sample], params)
-    mask = _classify(hue, saturation, value, whiteness, contrast, _thresholds(grass, params))
-    marked = cv2.countNonZero(mask) / mask.size
-    return Segmentation(CameraStatus.OK, mask, grass, marked)
+    near = _u8(cv2.blur(whiteness, smooth))
+    far = _u8(cv2.blur(whiteness, window))
+    sampled = (slice(step // 2, None, step), slice(step // 2, None, step))
+    contrast = np.maximum(near[sampled], far[sampled]) - far[sampled]
+    grass = estimate_grass(sample[..., 0], sample[..., 1], sample[..., 2], contrast, params)
+    mask = _mark_pixels(hsv, whiteness, near, far, _thresholds(grass, params))
+    return Segmentation(CameraStatus.OK, mask, grass, cv2.countNonZero(mask) / mask.size)
 
 
 def _u8(array: object) -> UInt8Array:
@@ -337,16 +345,25 @@ def estimate_grass(
     if any(p.shape != shape for p in planes):
         msg = f"grass sample planes differ in shape: {[p.shape for p in planes]}"
         raise ValueError(msg)
-    hue_low = math.ceil(_hue_units(params.grass_hue_min_deg))
-    hue_high = math.floor(_hue_units(params.grass_hue_max_deg))
-    candidates = cv2.bitwise_and(
-        cv2.inRange(planes[0], hue_low, hue_high),
-        cv2.bitwise_and(
-            cv2.threshold(planes[1], params.grass_min_saturation - 1, 255, cv2.THRESH_BINARY)[1],
-            cv2.threshold(planes[2], params.grass_min_value - 1, 255, cv2.THRESH_BINARY)[1],
+    # H, V, W (as the W / 2 + 128 plane) and contrast of the candidates, counted per level
+    histograms = np.zeros((4, 256), dtype=np.int32)
+    hue_plane, saturation_plane, value_plane, contrast_plane = (p.reshape(-1) for p in planes)
+    count = _grass_histograms(
+        hue_plane,
+        saturation_plane,
+        value_plane,
+        contrast_plane,
+        np.array(
+            [
+                math.ceil(_hue_units(params.grass_hue_min_deg)),
+                math.floor(_hue_units(params.grass_hue_max_deg)),
+                params.grass_min_saturation,
+                params.grass_min_value,
+            ],
+            dtype=np.int16,
         ),
+        histograms,
     )
-    count = cv2.countNonZero(candidates)
     fraction = count / max(1, planes[0].size)
     if count == 0 or fraction < params.min_grass_fraction:
         return GrassModel(
@@ -360,12 +377,7 @@ def estimate_grass(
             candidate_fraction=fraction,
             from_prior=True,
         )
-    whiteness = _u8(cv2.addWeighted(planes[2], 0.5, planes[1], -0.5, _WHITENESS_OFFSET))
-    planes = [planes[0], planes[2], whiteness, planes[3]]  # H, V, W, contrast
-    histograms = np.stack(
-        [cv2.calcHist([plane], [0], candidates, [256], [0, 256]).ravel() for plane in planes]
-    ).astype(np.float64)
-    quartiles = _quartiles(histograms)
+    quartiles = _quartiles(histograms.astype(np.float64))
     medians = quartiles[:, 1]
     spreads = np.maximum(1.0, (quartiles[:, 2] - quartiles[:, 0]) / 1.349)
     return GrassModel(
@@ -381,6 +393,33 @@ def estimate_grass(
     )
 
 
+@compiled
+def _grass_histograms(
+    hue: UInt8Array,
+    saturation: UInt8Array,
+    value: UInt8Array,
+    contrast: UInt8Array,
+    prior: Int16Array,
+    histograms: Int32Array,
+) -> int:
+    """Add the grass candidates' H, V, W / 2 + 128 and contrast to ``histograms`` (4, 256).
+
+    ``prior`` is the box (hue low, hue high, minimum saturation, minimum value), inclusive.
+    Returns the number of candidates.
+    """
+    hue_low, hue_high, min_saturation, min_value = prior[0], prior[1], prior[2], prior[3]
+    count = 0
+    for i in range(hue.size):
+        h, s, v = np.int16(hue[i]), np.int16(saturation[i]), np.int16(value[i])
+        if hue_low <= h <= hue_high and s >= min_saturation and v >= min_value:
+            count += 1
+            histograms[0, h] += 1
+            histograms[1, v] += 1
+            histograms[2, _half_whiteness(v, s)] += 1
+            histograms[3, contrast[i]] += 1
+    return count
+
+
 _QUARTILES = np.array([0.25, 0.5, 0.75])
 
 
@@ -390,10 +429,25 @@ def _quartiles(histograms: FloatArray) -> FloatArray:
     A quantile q of a histogram is the first level whose cumulative count reaches q x total
     (the lower quantile, as the values are whole levels): the number of levels below it.
     """
-    cumulative = np.cumsum(histograms, axis=1)
-    targets = cumulative[:, -1:] * _QUARTILES
-    below = cumulative[:, None, :] < targets[:, :, None]
-    return np.asarray(np.count_nonzero(below, axis=2), dtype=np.float64)
+    quartiles = np.empty((histograms.shape[0], _QUARTILES.size))
+    _quantile_levels(np.ascontiguousarray(histograms, dtype=np.float64), _QUARTILES, quartiles)
+    return quartiles
+
+
+@compiled
+def _quantile_levels(histograms: FloatArray, fractions: FloatArray, out: FloatArray) -> None:
+    for row in range(histograms.shape[0]):
+        total = histograms[row].sum()
+        for k in range(fractions.size):
+            target = total * fractions[k]
+            cumulative = 0.0
+            level = 0
+            while level < histograms.shape[1]:
+                cumulative += histograms[row, level]
+                if cumulative >= target:
+                    break
+                level += 1
+            out[row, k] = level
 
 
 @dataclass(frozen=True, slots=True)
@@ -445,46 +499,106 @@ def _thresholds(grass: GrassModel, params: VisionParams) -> SegmentationThreshol
     )
 
 
-def _at_least(plane: UInt8Array, level: int) -> UInt8Array:
-    """255 where ``plane >= level``, else 0 (a threshold: far cheaper than a table)."""
-    if level <= 0:
-        return np.full_like(plane, 255)
-    return _u8(cv2.threshold(plane, level - 1, 255, cv2.THRESH_BINARY)[1])
-
-
-def _classify(
-    hue: UInt8Array,
-    saturation: UInt8Array,
-    value: UInt8Array,
+def _mark_pixels(
+    hsv: UInt8Array,
     whiteness: UInt8Array,
-    contrast: UInt8Array,
+    near: UInt8Array,
+    far: UInt8Array,
     t: SegmentationThresholds,
 ) -> UInt8Array:
-    """The mask (0 / 255) of pixels passing the hue, white or orange test."""
-    # hue test: saturated, not in shadow, and outside the grass hue band
-    coloured = cv2.bitwise_and(
-        _at_least(saturation, t.hue_min_saturation), _at_least(value, t.hue_min_value)
-    )
-    # a & ~b as a saturating subtraction of 0/255 masks
-    mask = cv2.subtract(coloured, cv2.inRange(hue, t.grass_hue_low, t.grass_hue_high))
-    # white tests: globally whiter than grass, or locally whiter and a little whiter overall
-    local = cv2.bitwise_and(
-        _at_least(whiteness, t.white_local_level), _at_least(contrast, t.white_contrast_level)
-    )
-    white = cv2.bitwise_or(local, _at_least(whiteness, t.white_global_level))
-    unsaturated = _u8(
-        cv2.threshold(saturation, t.white_max_saturation, 255, cv2.THRESH_BINARY_INV)[1]
-    )
-    cv2.bitwise_or(mask, cv2.bitwise_and(white, unsaturated), dst=mask)
-    # orange test
-    orange = cv2.bitwise_and(
-        cv2.inRange(hue, t.orange_hue_low, t.orange_hue_high),
-        cv2.bitwise_and(
-            _at_least(saturation, t.orange_min_saturation), _at_least(value, t.orange_min_value)
+    """The mask (0 / 255) of the pixels passing the hue, white or orange test.
+
+    ``near`` and ``far`` are the whiteness blurred over the small and the large window:
+    the local contrast is ``near - far`` clipped at 0.
+    """
+    mask = np.empty_like(whiteness)
+    _mark_pixels_compiled(
+        hsv.reshape(-1),
+        whiteness.reshape(-1),
+        near.reshape(-1),
+        far.reshape(-1),
+        mask.reshape(-1),
+        np.array(
+            [
+                t.grass_hue_low,
+                t.grass_hue_high,
+                t.hue_min_saturation,
+                t.hue_min_value,
+                t.white_max_saturation,
+                t.white_global_level,
+                t.white_local_level,
+                t.white_contrast_level,
+                t.orange_hue_low,
+                t.orange_hue_high,
+                t.orange_min_saturation,
+                t.orange_min_value,
+            ],
+            dtype=np.int16,
         ),
     )
-    cv2.bitwise_or(mask, orange, dst=mask)
-    return _u8(mask)
+    return mask
+
+
+@compiled
+def _mark_pixels_compiled(
+    hsv: UInt8Array,
+    whiteness: UInt8Array,
+    near: UInt8Array,
+    far: UInt8Array,
+    mask: UInt8Array,
+    levels: Int16Array,
+) -> None:
+    # One pass over the (flattened) pixels instead of some twenty whole-plane OpenCV calls,
+    # each reading and writing a plane. The tests are the same inclusive bounds; in 16-bit
+    # integers and without branches the loop vectorises.
+    grass_low, grass_high, hue_saturation, hue_value = levels[0], levels[1], levels[2], levels[3]
+    white_saturation, white_global, white_local, white_contrast = levels[4:8]
+    orange_low, orange_high, orange_saturation, orange_value = levels[8:12]
+    for i in range(mask.size):
+        h = np.int16(hsv[3 * i])
+        s = np.int16(hsv[3 * i + 1])
+        v = np.int16(hsv[3 * i + 2])
+        w = np.int16(whiteness[i])
+        contrast = max(np.int16(near[i]) - np.int16(far[i]), np.int16(0))  # the top-hat
+        # hue: saturated, not in shadow, and outside the grass hue band
+        hue = (s >= hue_saturation) & (v >= hue_value) & ((h < grass_low) | (h > grass_high))
+        # white: not strongly saturated, and globally whiter than grass, or locally whiter
+        # (the top-hat) and a little whiter overall
+        white = (s <= white_saturation) & (
+            (w >= white_global) | ((w >= white_local) & (contrast >= white_contrast))
+        )
+        orange = (h >= orange_low) & (h <= orange_high) & (s >= orange_saturation)
+        orange &= v >= orange_value
+        mask[i] = np.uint8(255) if hue | white | orange else np.uint8(0)
+
+
+@compiled
+def _half_whiteness(value: np.int16, saturation: np.int16) -> np.int16:
+    """The W / 2 + 128 level of W = V - S, rounded as OpenCV rounds.
+
+    The halves go to the even neighbour (cvRound in ``cv2.addWeighted``); the tests check
+    every (V, S) pair against ``cv2.addWeighted(V, 0.5, S, -0.5, 128)``.
+    """
+    doubled = np.int16(256) + value - saturation  # 2 (W / 2 + 128): 1..511
+    # an odd half (doubled >> 1 odd) rounds up to the even level above
+    return min((doubled + ((doubled >> 1) & 1)) >> 1, np.int16(255))
+
+
+@compiled
+def _whiteness_plane(hsv: UInt8Array, out: UInt8Array) -> None:
+    """``out`` = the W / 2 + 128 level of every pixel of ``hsv`` (both flattened)."""
+    for i in range(out.size):
+        out[i] = np.uint8(_half_whiteness(np.int16(hsv[3 * i + 2]), np.int16(hsv[3 * i + 1])))
+
+
+def _area_method(factor: int) -> int:
+    """The resize method that area-averages by ``factor``.
+
+    For a factor of 2, bilinear sampling at half scale reads each output pixel's own 2 x 2
+    block with equal weights: OpenCV's exact bilinear path gives the area average bit for
+    bit (the tests check it), about a third faster than INTER_AREA.
+    """
+    return cv2.INTER_LINEAR_EXACT if factor == 2 else cv2.INTER_AREA
 
 
 # --- ground projection, composite, decimation, despeckling --------------------------------
@@ -563,26 +677,37 @@ def warp_to_ground(mask: UInt8Array, warp: GroundWarp) -> UInt8Array:
 def decimate(fine: UInt8Array, geometry: GridGeometry, subcells: int) -> Float32Array:
     """Area-average a 0/255 sub-cell image to the cells: the fraction of each cell marked.
 
-    Each cell's ``subcells x subcells`` block is summed exactly (a box filter anchored at
-    the block's corner, in 16 bits, read at every ``subcells``-th pixel) and divided by its
-    full value, so a cell of ``k`` marked sub-cells holds ``k / subcells**2``.
+    Each cell's ``subcells x subcells`` block is summed exactly (in 32-bit integers) and
+    divided by its full value, so a cell of ``k`` marked sub-cells holds ``k / subcells**2``.
     """
     expected = (geometry.rows * subcells, geometry.cols * subcells)
     if fine.shape != expected:
         msg = f"sub-cell image has shape {fine.shape}, expected {expected}"
         raise ValueError(msg)
-    if subcells == 1:
-        return np.asarray(fine, dtype=np.float32) * np.float32(1.0 / 255.0)
-    sums = cv2.boxFilter(
-        fine,
-        cv2.CV_16U,
-        (subcells, subcells),
-        anchor=(0, 0),
-        normalize=False,
-        borderType=cv2.BORDER_CONSTANT,
-    )
+    evidence = np.empty((geometry.rows, geometry.cols), dtype=np.float32)
+    _block_fractions(np.ascontiguousarray(fine), subcells, evidence)
+    return evidence
+
+
+@compiled
+def _block_fractions(fine: UInt8Array, subcells: int, out: Float32Array) -> None:
+    # The sum of a block of 0/255 values is exact in 32 bits; one scale makes it a fraction.
+    # Every loop runs over a whole row (of sub-cells, then of cells), so that it vectorises.
     full = np.float32(1.0 / (255.0 * subcells * subcells))
-    return np.asarray(sums[::subcells, ::subcells], dtype=np.float32) * full
+    rows, cols = out.shape
+    column_sums = np.empty(fine.shape[1], dtype=np.int32)
+    block_sums = np.empty(cols, dtype=np.int32)
+    for r in range(rows):
+        column_sums[:] = 0
+        for i in range(r * subcells, (r + 1) * subcells):
+            for j in range(fine.shape[1]):
+                column_sums[j] += fine[i, j]
+        block_sums[:] = 0
+        for k in range(subcells):
+            for c in range(cols):
+                block_sums[c] += column_sums[c * subcells + k]
+        for c in range(cols):
+            out[r, c] = np.float32(block_sums[c]) * full
 
 
 def despeckle(evidence: Float32Array, cell_size: float, min_blob_area: float) -> Float32Array:
@@ -595,20 +720,40 @@ def despeckle(evidence: Float32Array, cell_size: float, min_blob_area: float) ->
     if min_blob_area <= 0.0:
         return evidence
     occupied = np.greater(evidence, 0.0).view(np.uint8)
-    count, labels = cv2.connectedComponents(occupied, connectivity=8)
+    count, found = cv2.connectedComponents(occupied, connectivity=8)
     if count <= 1:
         return evidence
-    # evidence is sparse: work on the occupied cells only
-    cells = np.flatnonzero(occupied)
-    blob_of_cell = labels.ravel()[cells]
-    areas = np.bincount(blob_of_cell, weights=evidence.ravel()[cells], minlength=count)
+    labels = np.asarray(found, dtype=np.int32)
+    areas = np.zeros(count)
+    _blob_sums(labels, evidence, areas)
     small = areas * (cell_size * cell_size) < min_blob_area
     small[0] = False
     if not small.any():
         return evidence
     cleaned = evidence.copy()
-    cleaned.ravel()[cells[small[blob_of_cell]]] = 0.0
+    _clear_blobs(labels, small, cleaned)
     return cleaned
+
+
+@compiled
+def _blob_sums(labels: Int32Array, evidence: Float32Array, sums: FloatArray) -> None:
+    """``sums[k]`` += the evidence of the cells labelled ``k`` (k > 0: the background's is 0)."""
+    rows, cols = labels.shape
+    for r in range(rows):
+        for c in range(cols):
+            label = labels[r, c]
+            if label:  # evidence is sparse: most cells are background
+                sums[label] += evidence[r, c]
+
+
+@compiled
+def _clear_blobs(labels: Int32Array, remove: BoolArray, evidence: Float32Array) -> None:
+    """Zero the cells whose label is marked in ``remove``."""
+    rows, cols = labels.shape
+    for r in range(rows):
+        for c in range(cols):
+            if remove[labels[r, c]]:
+                evidence[r, c] = 0.0
 
 
 # --- the pipeline ----------------------------------------------------------------------------
