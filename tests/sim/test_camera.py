@@ -20,6 +20,9 @@ from navigator.sim.camera import (
     RenderError,
     RenderParams,
     RigRenderer,
+    _compose_grass,
+    _cubic_weights,
+    _hash_unit,
     measure_render_cost,
 )
 from navigator.sim.course import Barrel, Box, Course, Leader, Pothole, Wall
@@ -554,3 +557,99 @@ def test_any_pose_on_a_full_course_renders(
     # the default cameras see ground only, out to 6 m: haze would mean a pixel sampled
     # outside the texture window
     assert not np.all(image == np.array(PLAIN.haze_bgr, dtype=np.uint8), axis=2).any()
+
+
+# --- the texture's compiled and separable passes against their plain formulations ------------
+
+
+def test_cubic_weights_by_hand() -> None:
+    weights = _cubic_weights(np.array([2.0, 2.5]), 6)
+    # at a lattice point the value itself; half-way, Keys' a = -0.75 kernel: k(0.5) =
+    # 0.59375 and k(1.5) = -0.09375 (hand-computed), summing to 1
+    np.testing.assert_allclose(weights[0], [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], atol=1e-7)
+    np.testing.assert_allclose(weights[1], [0.0, -0.09375, 0.59375, 0.59375, -0.09375, 0.0])
+
+
+@pytest.mark.parametrize("spacing", [0.15, 0.7, 3.0, 5.0])
+def test_an_octave_is_the_bicubic_interpolation_of_its_lattice(spacing: float) -> None:
+    texture = GroundTexture(course(), RenderParams(), seed=4)
+    p = texture.params
+    i, j = 2, -3
+    x0, y0 = i * p.tile_extent, j * p.tile_extent
+    lx0, ly0 = math.floor(x0 / spacing) - 2, math.floor(y0 / spacing) - 2
+    lx1 = math.floor((x0 + p.tile_extent) / spacing) + 3
+    ly1 = math.floor((y0 + p.tile_extent) / spacing) + 3
+    salt = np.uint64(99)
+    lattice = _hash_unit(
+        np.arange(lx0, lx1 + 1, dtype=np.int64)[None, :],
+        np.arange(ly0, ly1 + 1, dtype=np.int64)[:, None],
+        salt,
+    )
+    scale = p.texture_resolution / spacing
+    reference = cv2.warpAffine(  # OpenCV's bicubic, on positions quantised to 1/32 texel
+        lattice,
+        np.array(
+            [
+                [scale, 0.0, (x0 + 0.5 * p.texture_resolution) / spacing - lx0],
+                [0.0, scale, (y0 + 0.5 * p.texture_resolution) / spacing - ly0],
+            ]
+        ),
+        (p.tile_texels, p.tile_texels),
+        flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
+        borderMode=cv2.BORDER_REFLECT,
+    )
+    np.testing.assert_allclose(texture._octave(i, j, spacing, salt), reference, atol=5e-5)
+
+
+def test_the_hash_is_splitmix64() -> None:
+    # splitmix64's finaliser, written out for one point in Python integers
+    ix, iy, salt = -7, 12, 0x1234
+    mask = (1 << 64) - 1
+    h = ((ix * 0x9E3779B97F4A7C15) ^ (iy * 0xC2B2AE3D27D4EB4F) ^ salt) & mask
+    h ^= h >> 31
+    h = (h * 0xBF58476D1CE4E5B9) & mask
+    h ^= h >> 29
+    h = (h * 0x94D049BB133111EB) & mask
+    h ^= h >> 32
+    expected = (h >> 40) * 2.0 / (1 << 24) - 1.0
+    value = _hash_unit(np.array([[ix]]), np.array([[iy]]), np.uint64(salt))
+    assert value.dtype == np.float32
+    assert value[0, 0] == pytest.approx(expected, abs=1e-7)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.booleans(), st.booleans(), st.integers(0, 2**32 - 1))
+def test_grass_composition_is_the_plane_by_plane_formula(
+    painted: bool, shaded: bool, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    n = 7
+    brightness = rng.uniform(0.2, 1.6, (n, n)).astype(np.float32)
+    dry = rng.uniform(0.0, 0.3, (n, n)).astype(np.float32)
+    paint = rng.uniform(0.0, 1.0, (n, n)).astype(np.float32)
+    shade = rng.uniform(0.0, 1.0, (n, n)).astype(np.float32)
+    lush, dried, white = (62.0, 128.0, 84.0), (70.0, 150.0, 140.0), (238.0, 242.0, 240.0)
+    gain = (0.62, 0.52, 0.48)
+    expected = np.empty((n, n, 3), dtype=np.uint8)
+    for ch in range(3):  # the numpy formulation the kernel replaced
+        plane = np.float32(lush[ch]) * brightness + np.float32(dried[ch] - lush[ch]) * dry
+        if painted:
+            plane += paint * (np.float32(white[ch]) - plane)
+        if shaded:
+            plane *= np.float32(1.0) - np.float32(1.0 - gain[ch]) * shade
+        plane += np.float32(0.5)
+        expected[..., ch] = np.clip(plane, 0.0, 255.0).astype(np.uint8)
+    tile = np.empty((n, n, 3), dtype=np.uint8)
+    none = np.zeros((0, 0), dtype=np.float32)
+    _compose_grass(
+        brightness,
+        dry,
+        paint if painted else none,
+        shade if shaded else none,
+        np.array(lush, dtype=np.float32),
+        np.array(dried, dtype=np.float32) - np.array(lush, dtype=np.float32),
+        np.array(white, dtype=np.float32),
+        np.float32(1.0) - np.array(gain, dtype=np.float32),
+        tile,
+    )
+    np.testing.assert_array_equal(tile, expected)

@@ -756,6 +756,34 @@ def _clear_blobs(labels: Int32Array, remove: BoolArray, evidence: Float32Array) 
                 evidence[r, c] = 0.0
 
 
+def load_kernels() -> None:
+    """Compile (or load from numba's cache) the compiled passes now, not in the first cycle.
+
+    Loading each costs tens of milliseconds once per process: a pipeline pays it when it is
+    built, so that its first frames take as long as the rest. The calls use the array types
+    the passes get in a cycle.
+    """
+    u8 = np.zeros(3, dtype=np.uint8)
+    _whiteness_plane(u8, u8[:1].copy())
+    _mark_pixels_compiled(
+        u8, u8[:1].copy(), u8[:1].copy(), u8[:1].copy(), u8[:1].copy(), np.zeros(12, dtype=np.int16)
+    )
+    _grass_histograms(
+        u8,
+        u8.copy(),
+        u8.copy(),
+        u8.copy(),
+        np.zeros(4, dtype=np.int16),
+        np.zeros((4, 256), dtype=np.int32),
+    )
+    _quantile_levels(np.ones((1, 4)), _QUARTILES, np.empty((1, _QUARTILES.size)))
+    _block_fractions(np.zeros((2, 2), dtype=np.uint8), 2, np.empty((1, 1), dtype=np.float32))
+    labels = np.zeros((1, 1), dtype=np.int32)
+    evidence = np.zeros((1, 1), dtype=np.float32)
+    _blob_sums(labels, evidence, np.zeros(1))
+    _clear_blobs(labels, np.zeros(1, dtype=np.bool_), evidence)
+
+
 # --- the pipeline ----------------------------------------------------------------------------
 
 
@@ -814,6 +842,7 @@ class VisionPipeline:
             for camera in self.cameras
         }
         self._coverage_cache: dict[frozenset[str], tuple[Float32Array, BoolArray]] = {}
+        load_kernels()
         self._pool = (
             ThreadPoolExecutor(max_workers=params.threads, thread_name_prefix="vision")
             if params.threads > 1

@@ -75,6 +75,7 @@ import numpy as np
 import numpy.typing as npt
 
 from navigator.geometry.camera import PinholeCamera
+from navigator.jit import compiled
 from navigator.sim.course import Barrel, Box, Course
 from navigator.sim.shapes import LeaderTrack
 from navigator.types import (
@@ -332,13 +333,77 @@ def _hash_unit(
     texture fixed in the world and seamless across tiles.
     """
     h = (ix.astype(np.uint64) * _MIX1) ^ (iy.astype(np.uint64) * _MIX2) ^ salt
-    h ^= h >> np.uint64(31)
-    h *= _MIX3
-    h ^= h >> np.uint64(29)
-    h *= _MIX4
-    h ^= h >> np.uint64(32)
-    unit = (h >> np.uint64(40)).astype(np.float32) * np.float32(2.0 / (1 << 24))
-    return np.asarray(unit - np.float32(1.0), dtype=np.float32)
+    unit = np.empty(h.shape, dtype=np.float32)
+    _finish_hash(h.reshape(-1), unit.reshape(-1))
+    return unit
+
+
+@compiled
+def _finish_hash(h: npt.NDArray[np.uint64], unit: Float32Array) -> None:
+    """splitmix64's finaliser of each ``h``, its top 24 bits scaled to [-1, 1)."""
+    # one pass instead of eight whole-array numpy operations
+    for k in range(h.size):
+        x = h[k]
+        x ^= x >> np.uint64(31)
+        x *= _MIX3
+        x ^= x >> np.uint64(29)
+        x *= _MIX4
+        x ^= x >> np.uint64(32)
+        unit[k] = np.float32(x >> np.uint64(40)) * np.float32(2.0 / (1 << 24)) - np.float32(1.0)
+
+
+_CUBIC_A = -0.75  # the cubic convolution kernel's parameter, as OpenCV's INTER_CUBIC
+
+
+def _cubic_weights(positions: FloatArray, size: int) -> Float32Array:
+    """Weights (len(positions), size) of cubic convolution at fractional sample positions.
+
+    Row k holds the four taps ``floor(p) - 1 .. floor(p) + 2`` around ``p = positions[k]``
+    (Keys' kernel with a = -0.75); every tap must lie in ``0 .. size - 1``.
+    """
+    a = _CUBIC_A
+    first = np.floor(positions).astype(np.intp) - 1
+    weights = np.zeros((positions.size, size), dtype=np.float32)
+    rows = np.arange(positions.size)
+    for tap in range(4):
+        x = np.abs(positions - (first + tap))
+        inner = ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0
+        outer = ((a * x - 5.0 * a) * x + 8.0 * a) * x - 4.0 * a
+        weights[rows, first + tap] = np.where(x <= 1.0, inner, outer)
+    return weights
+
+
+@compiled
+def _compose_grass(
+    brightness: Float32Array,
+    dry: Float32Array,
+    paint: Float32Array,
+    shade: Float32Array,
+    lush_bgr: Float32Array,
+    dry_step_bgr: Float32Array,
+    paint_bgr: Float32Array,
+    shade_loss_bgr: Float32Array,
+    tile: UInt8Array,
+) -> None:
+    """The texels of a tile: grass, mixed towards dry grass, paint, then shadow.
+
+    ``paint`` (paint fraction) and ``shade`` (shadow fraction) are empty where the tile has
+    none. Per channel: ``lush x brightness + (dry - lush) x dry``, then ``+ paint x
+    (paint colour - it)``, then ``x (1 - shade_loss x shade)``, rounded and clipped.
+    """
+    rows, cols = brightness.shape
+    painted = paint.size > 0
+    shaded = shade.size > 0
+    for r in range(rows):
+        for c in range(cols):
+            for ch in range(3):
+                value = lush_bgr[ch] * brightness[r, c] + dry_step_bgr[ch] * dry[r, c]
+                if painted:
+                    value += paint[r, c] * (paint_bgr[ch] - value)
+                if shaded:
+                    value *= np.float32(1.0) - shade_loss_bgr[ch] * shade[r, c]
+                value += np.float32(0.5)
+                tile[r, c, ch] = np.uint8(min(max(value, np.float32(0.0)), np.float32(255.0)))
 
 
 def _shadow_offset(params: RenderParams) -> FloatArray:
@@ -440,6 +505,11 @@ class GroundTexture:
         ).reshape(-1, 4)
         self._tiles: OrderedDict[tuple[int, int], UInt8Array] = OrderedDict()
         self.tiles_rendered = 0
+        # compile (or load from numba's cache) the kernels now, not while the first tile renders
+        _finish_hash(np.zeros(1, dtype=np.uint64), np.empty(1, dtype=np.float32))
+        one = np.ones((1, 1), dtype=np.float32)
+        bgr = np.ones(3, dtype=np.float32)
+        _compose_grass(one, one, one, one, bgr, bgr, bgr, bgr, np.empty((1, 1, 3), np.uint8))
 
     def tile(self, i: int, j: int) -> UInt8Array:
         """Tile ``(i, j)`` (read-only), from the cache or freshly rendered into it."""
@@ -464,8 +534,9 @@ class GroundTexture:
         """Value noise of lattice ``spacing`` [m] over tile ``(i, j)``, about [-1, 1].
 
         The lattice values come from the hash, so they are shared with the neighbouring
-        tiles; bicubic interpolation through ``warpAffine`` maps each texel centre to its
-        exact lattice coordinate.
+        tiles; bicubic interpolation evaluates each texel centre at its exact lattice
+        coordinate. The interpolation is separable: one weight matrix per axis, two matrix
+        products (several times faster than a bicubic ``warpAffine`` of the tile).
         """
         p = self.params
         n, extent, res = p.tile_texels, p.tile_extent, p.texture_resolution
@@ -479,23 +550,10 @@ class GroundTexture:
             np.arange(ly0, ly1 + 1, dtype=np.int64)[:, None],
             salt,
         )
-        scale = res / spacing
-        m = np.array(
-            [
-                [scale, 0.0, (x0 + 0.5 * res) / spacing - lx0],
-                [0.0, scale, (y0 + 0.5 * res) / spacing - ly0],
-            ]
-        )
-        return np.asarray(
-            cv2.warpAffine(
-                lattice,
-                m,
-                (n, n),
-                flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_REFLECT,
-            ),
-            dtype=np.float32,
-        )
+        texels = (res / spacing) * np.arange(n, dtype=np.float64)
+        across = _cubic_weights(texels + ((x0 + 0.5 * res) / spacing - lx0), lattice.shape[1])
+        along = _cubic_weights(texels + ((y0 + 0.5 * res) / spacing - ly0), lattice.shape[0])
+        return np.asarray((along @ lattice) @ across.T, dtype=np.float32)
 
     def render_tile(self, i: int, j: int) -> UInt8Array:
         """Render tile ``(i, j)``: grass, then paint, then the static shadows."""
@@ -519,20 +577,21 @@ class GroundTexture:
             alpha *= np.float32(1.0) + np.float32(0.08) * blade
         shade = self._shadow_mask(x0, y0)
         shade_f = None if shade is None else shade.astype(np.float32) * np.float32(1.0 / 255.0)
-        planes = []
-        # channel by channel: numpy is several times faster on contiguous planes than when
-        # broadcasting over a last axis of 3
-        for ch in range(3):
-            lush = np.float32(p.grass_bgr[ch])
-            plane = lush * brightness + np.float32(p.dry_grass_bgr[ch] - lush) * dry
-            if alpha is not None:
-                plane += alpha * (np.float32(p.paint_bgr[ch]) - plane)
-            if shade_f is not None:
-                plane *= np.float32(1.0) - np.float32(1.0 - p.shadow_gain_bgr[ch]) * shade_f
-            plane += np.float32(0.5)
-            planes.append(np.clip(plane, 0.0, 255.0).astype(np.uint8))
+        nothing = np.zeros((0, 0), dtype=np.float32)
+        tile = np.empty((p.tile_texels, p.tile_texels, 3), dtype=np.uint8)
+        _compose_grass(
+            brightness,
+            dry,
+            nothing if alpha is None else alpha,
+            nothing if shade_f is None else shade_f,
+            np.array(p.grass_bgr, dtype=np.float32),
+            np.array(p.dry_grass_bgr, dtype=np.float32) - np.array(p.grass_bgr, np.float32),
+            np.array(p.paint_bgr, dtype=np.float32),
+            np.float32(1.0) - np.array(p.shadow_gain_bgr, dtype=np.float32),
+            tile,
+        )
         self.tiles_rendered += 1
-        return np.asarray(cv2.merge(planes), dtype=np.uint8)
+        return tile
 
     def _texel_coordinates(self, points: FloatArray, x0: float, y0: float) -> Int32Array:
         """World points (..., 2) to fixed-point texel coordinates of the tile at (x0, y0)."""
