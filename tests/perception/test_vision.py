@@ -30,6 +30,7 @@ from navigator.perception.vision import (
     despeckle,
     estimate_grass,
     segment,
+    warp_to_ground,
 )
 from navigator.types import CameraFrame, EvidenceGrid, GridGeometry
 
@@ -331,10 +332,13 @@ def test_warp_maps_follow_the_homography_of_an_ideal_camera(pipeline: VisionPipe
             continue
         u, v, w = image_from_fine @ [c + warp.cols.start, r + warp.rows.start, 1.0]
         # nearest pixel: rounding may differ by one only at exact half-pixels
-        assert abs(int(warp.map_xy[r, c, 0]) - u / w) <= 0.5 + 1e-6
-        assert abs(int(warp.map_xy[r, c, 1]) - v / w) <= 0.5 + 1e-6
+        row, col = divmod(int(warp.pixel_index[r, c]), warp.mask_shape[1])
+        assert abs(col - u / w) <= 0.5 + 1e-6
+        assert abs(row - v / w) <= 0.5 + 1e-6
         checked += 1
     assert checked > 100
+    with pytest.raises(ValueError, match=r"mask has shape \(480, 640\), the warp expects"):
+        warp_to_ground(np.zeros((480, 640), dtype=np.uint8), warp)
 
 
 def test_an_evidence_grid_refuses_values_outside_the_unit_interval() -> None:

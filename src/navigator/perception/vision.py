@@ -1,7 +1,7 @@
 """Camera images to the evidence grid (paper, sections 3.1 and 3.4).
 
 One cycle, per camera (the cameras run in parallel on a thread pool when asked; OpenCV
-releases the GIL inside its calls):
+and the compiled passes release the GIL inside their calls):
 
 1. **segment** the BGR frame into a mask of "line or obstacle" (:func:`segment`). The frame
    is first area-averaged down by ``VisionParams.downsample`` and converted to HSV. A model of
@@ -81,7 +81,7 @@ Int16Array = npt.NDArray[np.int16]
 Int32Array = npt.NDArray[np.int32]
 
 _MAX_SUBCELLS = 15  # sub-cells of 4 mm at 6 cm cells: far finer than any pixel's footprint
-_OUTSIDE = -16.0  # a remap coordinate outside every image: nothing is sampled there
+_OUTSIDE = -16.0  # a pixel coordinate outside every image: nothing is seen there
 
 
 class FrameError(ValueError):
@@ -606,24 +606,26 @@ def _area_method(factor: int) -> int:
 
 @dataclass(frozen=True, slots=True)
 class GroundWarp:
-    """Where one camera's mask lands in the sub-cell grid: a remap over a bounding box.
+    """Where one camera's mask lands in the sub-cell grid: a lookup over a bounding box.
 
-    ``map_xy`` (OpenCV fixed-point CV_16SC2) gives, for each sub-cell of the box
-    ``rows x cols``, the mask pixel seen there; ``footprint`` (0/255) marks the sub-cells
-    the camera sees at all.
+    ``pixel_index`` gives, for each sub-cell of the box ``rows x cols``, the flat index
+    ``v * width + u`` of the mask pixel seen there (the nearest one), or -1 where the camera
+    sees nothing; the mask is ``mask_shape`` (height, width). ``footprint`` (0/255) marks
+    the sub-cells the camera sees at all.
     """
 
     camera_id: str
     rows: slice
     cols: slice
-    map_xy: Int16Array
+    pixel_index: Int32Array
+    mask_shape: tuple[int, int]
     footprint: UInt8Array
 
 
 def ground_warp(
     camera: PinholeCamera, geometry: GridGeometry, subcells: int, downsample: int
 ) -> GroundWarp | None:
-    """Precompute the remap of a camera's (downsampled) mask into the sub-cell grid.
+    """Precompute where a camera's (downsampled) mask lands in the sub-cell grid.
 
     Each sub-cell centre on the ground is projected through the camera model (homography
     and distortion); those behind the camera, beyond the model's range or outside the image
@@ -648,30 +650,44 @@ def ground_warp(
     cols = slice(int(cols_any[0]), int(cols_any[-1]) + 1)
     uv_grid = uv.reshape(fine_rows, fine_cols, 2)[rows, cols]
     box_valid = valid_grid[rows, cols]
-    map_x = np.where(box_valid, uv_grid[..., 0], _OUTSIDE).astype(np.float32)
-    map_y = np.where(box_valid, uv_grid[..., 1], _OUTSIDE).astype(np.float32)
-    map_xy = np.asarray(
-        cv2.convertMaps(map_x, map_y, cv2.CV_16SC2, nninterpolation=True)[0], dtype=np.int16
-    )
+    # the nearest pixel, rounded as OpenCV's nearest-neighbour remap rounds (cvRound)
+    map_xy = cv2.convertMaps(
+        np.where(box_valid, uv_grid[..., 0], _OUTSIDE).astype(np.float32),
+        np.where(box_valid, uv_grid[..., 1], _OUTSIDE).astype(np.float32),
+        cv2.CV_16SC2,
+        nninterpolation=True,
+    )[0]
+    u, v = (np.asarray(map_xy[..., k], dtype=np.int32) for k in range(2))
+    inside = box_valid & (u >= 0) & (u < width) & (v >= 0) & (v < height)
+    pixel_index = np.where(inside, v * width + u, -1).astype(np.int32)
     footprint = np.where(box_valid, 255, 0).astype(np.uint8)
-    for array in (map_xy, footprint):
+    for array in (pixel_index, footprint):
         array.setflags(write=False)
-    return GroundWarp(camera.camera_id, rows, cols, map_xy, footprint)
+    return GroundWarp(camera.camera_id, rows, cols, pixel_index, (height, width), footprint)
 
 
 def warp_to_ground(mask: UInt8Array, warp: GroundWarp) -> UInt8Array:
-    """The mask sampled at the sub-cells of the warp's box (nearest pixel; 0 outside)."""
-    return np.asarray(
-        cv2.remap(
-            mask,
-            warp.map_xy,
-            None,
-            cv2.INTER_NEAREST,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=0,
-        ),
-        dtype=np.uint8,
-    )
+    """The mask sampled at the sub-cells of the warp's box (nearest pixel; 0 outside).
+
+    Raises:
+        ValueError: the mask is not of the shape the warp was made for.
+    """
+    if mask.shape != warp.mask_shape:
+        msg = f"{warp.camera_id}: mask has shape {mask.shape}, the warp expects {warp.mask_shape}"
+        raise ValueError(msg)
+    out = np.empty(warp.pixel_index.shape, dtype=np.uint8)
+    _gather_pixels(np.ascontiguousarray(mask).reshape(-1), warp.pixel_index, out)
+    return out
+
+
+@compiled
+def _gather_pixels(mask: UInt8Array, pixel_index: Int32Array, out: UInt8Array) -> None:
+    # a lookup per sub-cell: half the time of a nearest-neighbour cv2.remap of the same map
+    rows, cols = out.shape
+    for r in range(rows):
+        for c in range(cols):
+            k = pixel_index[r, c]
+            out[r, c] = mask[k] if k >= 0 else 0
 
 
 def decimate(fine: UInt8Array, geometry: GridGeometry, subcells: int) -> Float32Array:
@@ -782,6 +798,9 @@ def load_kernels() -> None:
     evidence = np.zeros((1, 1), dtype=np.float32)
     _blob_sums(labels, evidence, np.zeros(1))
     _clear_blobs(labels, np.zeros(1, dtype=np.bool_), evidence)
+    index = np.zeros((1, 1), dtype=np.int32)
+    index.setflags(write=False)  # as a GroundWarp holds it
+    _gather_pixels(u8, index, u8[:1].reshape(1, 1).copy())
 
 
 # --- the pipeline ----------------------------------------------------------------------------
