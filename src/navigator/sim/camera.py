@@ -1448,10 +1448,16 @@ class CourseRenderer:
         low, high = p.glare_radius
         radii = np.minimum(low + (high - low) * draws[:, 3], self._glare_largest[index])
         if count > 1:
-            # spots closer than _GLARE_SEPARATION would merge into one larger blob
-            points = candidates[index]
-            gaps = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
-            apart = ~np.triu(gaps < _GLARE_SEPARATION, k=1).any(axis=0)
+            # spots closer than _GLARE_SEPARATION to an earlier one would merge with it into
+            # one larger blob: drop them (a handful of spots: plain Python is quickest)
+            points = candidates[index].tolist()
+            apart = [
+                all(
+                    math.hypot(x - points[j][0], y - points[j][1]) >= _GLARE_SEPARATION
+                    for j in range(k)
+                )
+                for k, (x, y) in enumerate(points)
+            ]
             index, radii, draws = index[apart], radii[apart], draws[apart]
         centres = self._glare_pixels[index] + draws[:, 1:3] - 0.5
         axes = radii[:, None] / self._glare_scale[index]
