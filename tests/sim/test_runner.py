@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from navigator.cli.main import main
+from navigator.cli.sim_commands import format_sim_speed_table, sim_speed_report
 from navigator.config import NavigatorConfig
 from navigator.sim import builtin_course
 from navigator.sim.runner import run_course
@@ -46,13 +47,25 @@ def test_summary_follows_the_spec() -> None:
     assert set(summary["cycle_time_ms"]) == {"median", "p99"}
     assert summary["cycles"] > 0
     assert 0.0 <= summary["progress_m"] <= summary["route_length_m"]
+    # an extra key: where the wall time went, per simulated second (laser only: no cameras)
+    budget = summary["time_ms_per_sim_s"]
+    assert set(budget) == {"navigation", "laser", "rest"}
+    assert min(budget.values()) >= 0.0
+    total_s = sum(budget.values()) * summary["sim_time_s"] / 1e3
+    assert total_s == pytest.approx(summary["wall_time_s"], rel=1e-9)
 
 
 def test_same_seed_same_run() -> None:
     course = builtin_course("slalom")
     a = run_course(course, NavigatorConfig(), seed=3)
     b = run_course(course, NavigatorConfig(), seed=3)
-    timing = {"wall_time_s", "cycle_time_ms", "real_time_factor", "vision_time_ms"}
+    timing = {
+        "wall_time_s",
+        "cycle_time_ms",
+        "real_time_factor",
+        "vision_time_ms",
+        "time_ms_per_sim_s",
+    }
     assert {k: v for k, v in a.summary.items() if k not in timing} == {
         k: v for k, v in b.summary.items() if k not in timing
     }
@@ -133,3 +146,40 @@ def test_bench_courses_reports_a_table_and_json(capsys: pytest.CaptureFixture[st
     assert [run["seed"] for run in report["runs"]] == [5, 6]
     assert sum(report["outcomes"].values()) == 2
     assert 0.0 <= report["finished_pct"] <= 100.0
+
+
+def test_bench_sim_reports_speed_and_the_time_per_stage(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["bench", "sim", "--course", "short", "--runs", "1", "--json"]) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert report["course"] == "short"
+    assert report["runs"] == 1
+    assert report["outcomes"] == ["finished"]
+    factor = report["real_time_factors"][0]
+    assert report["real_time_factor_median"] == report["real_time_factor_min"] == factor
+    budget = report["time_ms_per_sim_s_median"]
+    assert list(budget) == ["render", "vision", "navigation", "laser", "rest"]
+    assert min(budget.values()) > 0.0
+    # the stages add up to the whole run: 1000 ms per simulated second / the factor
+    assert sum(budget.values()) == pytest.approx(1e3 / factor, rel=1e-6)
+    assert "run 1/1:" in captured.err
+    assert main(["bench", "sim", "--course", "short", "--runs", "0"]) == 2
+    assert "--runs must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_sim_speed_report_takes_medians_and_counts_runs_at_target() -> None:
+    def summary(factor: float, render: float) -> dict[str, object]:
+        budget = {"render": render, "rest": 10.0}
+        return {"course": "c", "seed": 0, "outcome": "finished", "real_time_factor": factor,
+                "time_ms_per_sim_s": budget}  # fmt: skip
+
+    report = sim_speed_report([summary(12.0, 40.0), summary(8.0, 60.0), summary(10.0, 50.0)])
+    assert report["real_time_factor_median"] == 10.0
+    assert (report["real_time_factor_min"], report["real_time_factor_max"]) == (8.0, 12.0)
+    assert report["runs_at_target"] == 2  # 12x and 10x; the target is >= 10x
+    assert report["time_ms_per_sim_s_median"] == {"render": 50.0, "rest": 10.0}
+    table = format_sim_speed_table(report)
+    assert "10.0x median (min 8.0x, max 12.0x)" in table
+    assert "2 of 3 runs" in table

@@ -230,6 +230,24 @@ def _add_sim_commands(
         )
     )
 
+    speed = bench_sub.add_parser(
+        "sim", help="full-fidelity runs one after another: real-time factor, time per stage"
+    )
+    speed.add_argument(
+        "--course",
+        default="slalom",
+        help="course file or built-in name (default slalom)",
+    )
+    speed.add_argument("--runs", type=int, default=5, help="runs (default 5)")
+    speed.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    speed.add_argument("--json", action="store_true", help="print the report as JSON")
+    commands.add_config_argument(speed)
+    speed.set_defaults(
+        run=lambda a: sim_commands.bench_sim(
+            a.course, runs=a.runs, seed=a.seed, as_json=a.json, config_path=a.config
+        )
+    )
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``navigator`` script; returns the exit code."""

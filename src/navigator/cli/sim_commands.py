@@ -1,9 +1,10 @@
-"""``navigator sim``, ``navigator course ...`` and ``navigator bench courses``."""
+"""``navigator sim``, ``navigator course ...``, ``navigator bench courses`` and ``bench sim``."""
 
 from __future__ import annotations
 
 import json
 import os
+import statistics
 import sys
 import time
 from collections import Counter
@@ -277,6 +278,90 @@ def bench_courses(
         print(format_courses_table(report))
         print(json.dumps({k: v for k, v in report.items() if k != "runs"}))
     return 0
+
+
+SPEED_TARGET = 10.0  # issue #4: a full-fidelity run >= 10x faster than real time, one core
+
+
+def bench_sim(
+    course_spec: str,
+    *,
+    runs: int,
+    seed: int = 0,
+    as_json: bool = False,
+    config_path: Path | None = None,
+) -> int:
+    """``navigator bench sim``: full-fidelity runs one after another; speed and time budget."""
+    if runs < 1:
+        msg = f"--runs must be >= 1, got {runs}"
+        raise InputError(msg)
+    config = load_config_file(config_path)
+    course = resolve_course(course_spec)
+    summaries: list[dict[str, Any]] = []
+    for k in range(runs):
+        summaries.append(simulate(course, config, seed, "alleyway", cameras=True).summary)
+        sys.stderr.write(
+            f"run {k + 1}/{runs}: {summaries[-1]['real_time_factor']:.1f}x real time\n"
+        )
+    report = sim_speed_report(summaries)
+    if not as_json:
+        print(format_sim_speed_table(report))
+    print(json.dumps(report))
+    return 0
+
+
+def sim_speed_report(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """Real-time factors of full-fidelity runs and the median time budget per stage.
+
+    The budget is in milliseconds of wall time per simulated second (the summaries'
+    ``time_ms_per_sim_s``); 10x real time is a budget of 100 ms.
+    """
+    factors = [float(s["real_time_factor"]) for s in summaries]
+    stages = list(summaries[0]["time_ms_per_sim_s"])
+    budget = {
+        name: statistics.median(float(s["time_ms_per_sim_s"][name]) for s in summaries)
+        for name in stages
+    }
+    return {
+        "benchmark": "sim",
+        "course": summaries[0]["course"],
+        "seed": summaries[0]["seed"],
+        "runs": len(summaries),
+        "real_time_factors": factors,
+        "real_time_factor_median": statistics.median(factors),
+        "real_time_factor_min": min(factors),
+        "real_time_factor_max": max(factors),
+        "target": SPEED_TARGET,
+        "runs_at_target": sum(f >= SPEED_TARGET for f in factors),
+        "time_ms_per_sim_s_median": budget,
+        "outcomes": [str(s["outcome"]) for s in summaries],
+    }
+
+
+def format_sim_speed_table(report: dict[str, Any]) -> str:
+    """The human table of ``bench sim``."""
+    factors = ", ".join(f"{f:.1f}x" for f in report["real_time_factors"])
+    budget = report["time_ms_per_sim_s_median"]
+    total = sum(budget.values())
+    lines = [
+        (
+            f"{report['runs']} full-fidelity runs of {report['course']} (seed {report['seed']}), "
+            "one after another, one core:"
+        ),
+        (
+            f"  real time       {report['real_time_factor_median']:6.1f}x median (min "
+            f"{report['real_time_factor_min']:.1f}x, max {report['real_time_factor_max']:.1f}x)"
+        ),
+        f"  runs            {factors}",
+        f"  >= {report['target']:g}x          {report['runs_at_target']} of {report['runs']} runs",
+        "  wall time per simulated second (median run):",
+    ]
+    lines.extend(
+        f"    {name:12s} {ms:7.1f} ms  {100.0 * ms / total if total else 0.0:5.1f} %"
+        for name, ms in budget.items()
+    )
+    lines.append(f"    {'total':12s} {total:7.1f} ms")
+    return "\n".join(lines)
 
 
 def courses_report(

@@ -32,7 +32,7 @@ import dataclasses
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -70,6 +70,10 @@ class VisionSource(Protocol):
 
     def sample(self, pose: Pose2D, stamp: float) -> VisionSample:
         """Take both cameras' frames at ``pose`` and run the vision pipeline on them."""
+        ...
+
+    def stage_seconds(self) -> Mapping[str, float]:
+        """Wall time [s] spent so far in each stage of :meth:`sample` (render, vision)."""
         ...
 
 
@@ -175,6 +179,7 @@ class ClosedLoop:
         self.n_scans = self.n_frames = 0
         self.cycle_times: list[float] = []
         self.vision_times: list[float] = []
+        self.laser_seconds = 0.0  # wall time of the simulated scans
         self.rows: list[tuple[float, float, float, float, float]] = []
         self.path_length = 0.0
         self.follow_errors: list[float] = []  # [m] |distance - follow_distance| per step
@@ -186,7 +191,9 @@ class ClosedLoop:
         p = self.p
         while self.n_scans * self.lidar.period <= t + _EPS:
             stamp = self.n_scans * self.lidar.period
+            began = time.perf_counter()
             scan = self.lidar.scan(self.plant.pose, stamp, self.laser_rng)
+            self.laser_seconds += time.perf_counter() - began
             self.scans.append((stamp + p.laser_latency, scan))
             self.n_scans += 1
         if self.vision is None:
@@ -290,6 +297,7 @@ class ClosedLoop:
         }
         if self.vision_times:
             summary["vision_time_ms"] = _median_p99_ms(self.vision_times)
+        summary["time_ms_per_sim_s"] = self._time_budget(sim_time, wall)
         summary["mode"] = str(self.mode)
         if self.course.leader is not None:
             errors = self.follow_errors
@@ -298,6 +306,22 @@ class ClosedLoop:
             leading = self.mode == Mode.LEADER
             summary["target_lost_s"] = self.target_lost_s if leading else None
         return summary
+
+    def _time_budget(self, sim_time: float, wall: float) -> dict[str, float]:
+        """Where the run's wall time went, in ms per simulated second.
+
+        ``render`` and ``vision``: the cameras (from the vision source); ``navigation``: the
+        manager's cycles; ``laser``: the simulated scans; ``rest``: everything else (the
+        physics, the judge, the motor controller, the encoders, the loop itself).
+        """
+        stages: dict[str, float] = {}
+        if self.vision is not None:
+            stages.update(self.vision.stage_seconds())
+        stages["navigation"] = sum(self.cycle_times)
+        stages["laser"] = self.laser_seconds
+        stages["rest"] = max(wall - sum(stages.values()), 0.0)
+        scale = 1e3 / sim_time if sim_time > 0 else 0.0
+        return {name: seconds * scale for name, seconds in stages.items()}
 
 
 _EPS = 1e-9  # [s] events due "now" despite the rounding of step * dt

@@ -7,6 +7,8 @@ Each camera of the configured rig gets a :class:`~navigator.sim.camera.CourseRen
 
 from __future__ import annotations
 
+import time
+
 from navigator.config import NavigatorConfig
 from navigator.geometry.camera import rig_from_params
 from navigator.pipeline import VisionFrontEnd, VisionOutput
@@ -37,6 +39,8 @@ class SimulatedCameras:
         # Glare spots are drawn per frame from this stream: seeded, so runs repeat exactly.
         _, self.rng = sensor_rngs(seed)
         self.last: VisionOutput | None = None
+        self._render_seconds = 0.0
+        self._vision_seconds = 0.0
 
     def frames(self, pose: Pose2D, stamp: float) -> list[CameraFrame]:
         """Both cameras' frames at ``pose``."""
@@ -47,10 +51,18 @@ class SimulatedCameras:
 
     def sample(self, pose: Pose2D, stamp: float) -> VisionSample:
         """The frames at ``pose`` and their vision histogram (None when no camera was usable)."""
+        began = time.perf_counter()
         frames = tuple(self.frames(pose, stamp))
+        rendered = time.perf_counter()
         self.last = self.front.process(frames)
+        self._render_seconds += rendered - began
+        self._vision_seconds += time.perf_counter() - rendered
         histogram = self.last.histogram.histogram if self.last.result.usable else None
         return VisionSample(stamp, frames, histogram, self.last)
+
+    def stage_seconds(self) -> dict[str, float]:
+        """Wall time [s] spent so far rendering frames and running the vision pipeline."""
+        return {"render": self._render_seconds, "vision": self._vision_seconds}
 
     def close(self) -> None:
         """Stop the vision pipeline's worker threads, if any."""
