@@ -64,7 +64,7 @@ from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
 from navigator.perception.segmentation import Segment, scan_points, segment_scan
 from navigator.perception.tracking import TargetEstimate, TargetTracker
-from navigator.planning import PlanResult, make_planner
+from navigator.planning import PlanResult, guard, make_planner
 from navigator.planning.guard import GuardParams, guarded_command
 from navigator.planning.leader import follow_command
 from navigator.types import (
@@ -177,6 +177,7 @@ class NavigationManager:
         self.expect_cameras = expect_cameras
         self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
         self.planner = make_planner(planner, config)
+        guard.load_kernels()
         self.state = RunState.IDLE
         self.transitions: list[Transition] = []
         self._laser: _Stamped | None = None

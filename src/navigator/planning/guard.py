@@ -25,12 +25,14 @@ checked before it is sent:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from navigator.config import VehicleParams
-from navigator.types import BoolArray, FloatArray, SteeringCommand
+from navigator.jit import compiled
+from navigator.types import FloatArray, SteeringCommand
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,45 +57,79 @@ def first_contact(
     # farther than that plus the footprint's own radius can be touched: skip those.
     front = vehicle.axle_to_front + params.margin
     rear = vehicle.length - vehicle.axle_to_front + params.margin
-    radius_bound = abs(command.speed) * params.horizon + np.hypot(
+    radius_bound = abs(command.speed) * params.horizon + math.hypot(
         max(front, rear), vehicle.width / 2.0 + params.margin
     )
-    points = points[np.einsum("ij,ij->i", points, points) <= radius_bound * radius_bound]
-    if points.size == 0:
-        return float("inf")
     steps = round(params.horizon / params.step)
-    t = params.step * np.arange(steps + 1)
-    theta = command.turn_rate * t
-    if abs(command.turn_rate) < 1e-9:
-        x = command.speed * t
-        y = np.zeros_like(t)
-    else:
-        radius = command.speed / command.turn_rate
-        x = radius * np.sin(theta)
-        y = radius * (1.0 - np.cos(theta))
-    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
-    dx = points[None, :, 0] - x[:, None]
-    dy = points[None, :, 1] - y[:, None]
-    along = c * dx + s * dy  # points in the footprint's frame at each step
-    across = -s * dx + c * dy
-    inside = _in_footprint(along, across, vehicle, params.margin)
-    # A point already within the margin now (passing close beside a barrel) must not
-    # freeze the vehicle: it blocks only if the motion would bring it onto the footprint.
-    grazing = inside[0]
-    if grazing.any():
-        inside[:, grazing] = _in_footprint(along[:, grazing], across[:, grazing], vehicle, 0.0)
-    hits = np.flatnonzero(inside.any(axis=1))
-    return float(t[hits[0]]) if hits.size else float("inf")
+    hit = _first_contact_step(
+        np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2),
+        command.speed,
+        command.turn_rate,
+        params.step,
+        steps,
+        radius_bound,
+        vehicle.axle_to_front,
+        vehicle.length - vehicle.axle_to_front,
+        vehicle.width / 2.0,
+        params.margin,
+    )
+    return params.step * hit if hit >= 0 else math.inf
 
 
-def _in_footprint(
-    along: FloatArray, across: FloatArray, vehicle: VehicleParams, margin: float
-) -> BoolArray:
-    front = vehicle.axle_to_front + margin
-    rear = vehicle.length - vehicle.axle_to_front + margin
-    half = vehicle.width / 2.0 + margin
-    inside: BoolArray = (along <= front) & (along >= -rear) & (np.abs(across) <= half)
-    return inside
+@compiled
+def _first_contact_step(
+    points: FloatArray,
+    speed: float,
+    turn_rate: float,
+    step: float,
+    steps: int,
+    radius_bound: float,
+    front: float,
+    rear: float,
+    half_width: float,
+    margin: float,
+) -> int:
+    """The first time step (0..steps) at which the swept footprint touches a point; -1: none.
+
+    At time step k (t = k step) the axle has moved along the arc to (x, y), turned by theta;
+    a point is on the footprint, inflated by ``margin``, when its coordinates in the moved
+    footprint's frame lie within the box. A point already within the margin at t = 0
+    (passing close beside a barrel) must not freeze the vehicle: it blocks only if the
+    motion brings it onto the footprint itself.
+    """
+    near = np.empty(points.shape[0], dtype=np.intp)
+    grazing = np.empty(points.shape[0], dtype=np.bool_)
+    count = 0
+    bound2 = radius_bound * radius_bound
+    for i in range(points.shape[0]):
+        px, py = points[i, 0], points[i, 1]
+        if px * px + py * py <= bound2:
+            near[count] = i
+            grazing[count] = (
+                px <= front + margin and px >= -(rear + margin) and abs(py) <= half_width + margin
+            )
+            count += 1
+    for k in range(steps + 1):
+        t = step * k
+        theta = turn_rate * t
+        if abs(turn_rate) < 1e-9:
+            x, y = speed * t, 0.0
+        else:
+            radius = speed / turn_rate
+            x, y = radius * math.sin(theta), radius * (1.0 - math.cos(theta))
+        c, s = math.cos(theta), math.sin(theta)
+        for j in range(count):
+            dx, dy = points[near[j], 0] - x, points[near[j], 1] - y
+            along = c * dx + s * dy  # the point in the footprint's frame at this step
+            across = -s * dx + c * dy
+            grow = 0.0 if grazing[j] else margin
+            if (
+                along <= front + grow
+                and along >= -(rear + grow)
+                and abs(across) <= half_width + grow
+            ):
+                return k
+    return -1
 
 
 def guarded_command(
@@ -124,3 +160,8 @@ def guarded_command(
         if first_contact(near, candidate, vehicle, params) == float("inf"):
             return candidate, True
     return SteeringCommand(0.0, 0.0), True
+
+
+def load_kernels() -> None:
+    """Compile (or load from numba's cache) the sweep now, not in the first guarded cycle."""
+    _first_contact_step(np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, 0.5, 0.5, 0.5, 0.05)
