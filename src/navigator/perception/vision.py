@@ -257,12 +257,6 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
         else np.ascontiguousarray(image)
     )
     hsv = _u8(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
-    # the frame's statistics come from a sparse, regular sample of pixels
-    step = params.sample_step
-    sample = hsv[step // 2 :: step, step // 2 :: step]
-    unusable = _unusable_status(sample[..., 1], sample[..., 2], params)
-    if unusable is not None:
-        return Segmentation(unusable, None, None)
     # whiteness W = V - S, stored as W / 2 + 128 so that dull grass (S > V) is not clipped
     whiteness = np.empty(hsv.shape[:2], dtype=np.uint8)
     _whiteness_plane(hsv.reshape(-1), whiteness.reshape(-1))
@@ -272,9 +266,12 @@ def segment(image: UInt8Array, params: VisionParams, where: str = "frame") -> Se
     window = (params.white_local_window, params.white_local_window)
     near = _u8(cv2.blur(whiteness, smooth))
     far = _u8(cv2.blur(whiteness, window))
-    sampled = (slice(step // 2, None, step), slice(step // 2, None, step))
-    contrast = np.maximum(near[sampled], far[sampled]) - far[sampled]
-    grass = estimate_grass(sample[..., 0], sample[..., 1], sample[..., 2], contrast, params)
+    # the frame's statistics come from a sparse, regular sample of pixels
+    sample = _sample_statistics(hsv, near, far, params.sample_step // 2, params.sample_step, params)
+    unusable = _unusable_status(sample, params)
+    if unusable is not None:
+        return Segmentation(unusable, None, None)
+    grass = _grass_model(sample, params)
     mask = _mark_pixels(hsv, whiteness, near, far, _thresholds(grass, params))
     return Segmentation(CameraStatus.OK, mask, grass, cv2.countNonZero(mask) / mask.size)
 
@@ -284,20 +281,12 @@ def _u8(array: object) -> UInt8Array:
     return np.asarray(array, dtype=np.uint8)
 
 
-def _unusable_status(
-    saturation: UInt8Array, value: UInt8Array, params: VisionParams
-) -> CameraStatus | None:
-    """DARK or SATURATED when that share of the sampled pixels is black or blown out.
-
-    In HSV, V is the largest of B, G, R and V (255 - S) / 255 the smallest: a pixel is
-    black when V < dark_value, blown out when the smallest channel is >= saturated_value.
-    """
-    v = value.astype(np.int32)
-    limit = params.max_unusable_fraction * v.size
-    if np.count_nonzero(v < params.dark_value) >= limit:
+def _unusable_status(sample: _SampleStatistics, params: VisionParams) -> CameraStatus | None:
+    """DARK or SATURATED when that share of the sampled pixels is black or blown out."""
+    limit = params.max_unusable_fraction * sample.pixels
+    if sample.dark >= limit:
         return CameraStatus.DARK
-    smallest_x255 = v * (255 - saturation.astype(np.int32))
-    if np.count_nonzero(smallest_x255 >= 255 * params.saturated_value) >= limit:
+    if sample.saturated >= limit:
         return CameraStatus.SATURATED
     return None
 
@@ -340,32 +329,90 @@ def estimate_grass(
     value); their medians and IQR / 1.349 spreads are the model. With fewer candidates
     than ``params.min_grass_fraction`` the prior box itself stands in.
     """
-    planes = [np.ascontiguousarray(p, dtype=np.uint8) for p in (hue, saturation, value, contrast)]
+    planes = [np.asarray(p, dtype=np.uint8) for p in (hue, saturation, value, contrast)]
     shape = planes[0].shape
     if any(p.shape != shape for p in planes):
         msg = f"grass sample planes differ in shape: {[p.shape for p in planes]}"
         raise ValueError(msg)
-    # H, V, W (as the W / 2 + 128 plane) and contrast of the candidates, counted per level
+    # every pixel given is a sample; the contrast is their "near" plane, over a zero "far"
+    hsv = np.ascontiguousarray(np.stack(planes[:3], axis=-1).reshape(1, -1, 3))
+    near = np.ascontiguousarray(planes[3].reshape(1, -1))
+    return _grass_model(_sample_statistics(hsv, near, np.zeros_like(near), 0, 1, params), params)
+
+
+@dataclass(frozen=True, slots=True)
+class _SampleStatistics:
+    """What a frame's sparse pixel sample says (:func:`_sample_statistics`)."""
+
+    pixels: int
+    dark: int  # black: V < dark_value
+    saturated: int  # blown out: every channel >= saturated_value
+    candidates: int  # inside the grass prior
+    histograms: Int32Array  # (4, 256): the candidates' H, V, W / 2 + 128 and contrast
+
+
+def _sample_statistics(
+    hsv: UInt8Array, near: UInt8Array, far: UInt8Array, start: int, step: int, params: VisionParams
+) -> _SampleStatistics:
+    """Count the dark, blown-out and grass-candidate pixels of every ``step``-th row and column.
+
+    In HSV, V is the largest of B, G, R and V (255 - S) / 255 the smallest: a pixel is
+    black when V < dark_value, blown out when the smallest channel is >= saturated_value.
+    Candidates are inside the prior box (hue range, minimum saturation and value).
+    """
     histograms = np.zeros((4, 256), dtype=np.int32)
-    hue_plane, saturation_plane, value_plane, contrast_plane = (p.reshape(-1) for p in planes)
-    count = _grass_histograms(
-        hue_plane,
-        saturation_plane,
-        value_plane,
-        contrast_plane,
-        np.array(
-            [
-                math.ceil(_hue_units(params.grass_hue_min_deg)),
-                math.floor(_hue_units(params.grass_hue_max_deg)),
-                params.grass_min_saturation,
-                params.grass_min_value,
-            ],
-            dtype=np.int16,
-        ),
-        histograms,
+    counts = np.zeros(4, dtype=np.int64)
+    levels = np.array(
+        [
+            math.ceil(_hue_units(params.grass_hue_min_deg)),
+            math.floor(_hue_units(params.grass_hue_max_deg)),
+            params.grass_min_saturation,
+            params.grass_min_value,
+            params.dark_value,
+            255 * params.saturated_value,
+        ],
+        dtype=np.int32,
     )
-    fraction = count / max(1, planes[0].size)
-    if count == 0 or fraction < params.min_grass_fraction:
+    _count_samples(hsv, near, far, start, step, levels, counts, histograms)
+    return _SampleStatistics(
+        int(counts[0]), int(counts[1]), int(counts[2]), int(counts[3]), histograms
+    )
+
+
+@compiled
+def _count_samples(
+    hsv: UInt8Array,
+    near: UInt8Array,
+    far: UInt8Array,
+    start: int,
+    step: int,
+    levels: Int32Array,
+    counts: npt.NDArray[np.int64],
+    histograms: Int32Array,
+) -> None:
+    # One pass over the sample, read in place: counts = (pixels, dark, blown out, candidates)
+    hue_low, hue_high, min_saturation, min_value = levels[0], levels[1], levels[2], levels[3]
+    dark_value, saturated_level = levels[4], levels[5]
+    rows, cols = near.shape
+    for r in range(start, rows, step):
+        for c in range(start, cols, step):
+            h, s, v = np.int32(hsv[r, c, 0]), np.int32(hsv[r, c, 1]), np.int32(hsv[r, c, 2])
+            counts[0] += 1
+            counts[1] += v < dark_value
+            counts[2] += v * (255 - s) >= saturated_level
+            if hue_low <= h <= hue_high and s >= min_saturation and v >= min_value:
+                counts[3] += 1
+                histograms[0, h] += 1
+                histograms[1, v] += 1
+                histograms[2, _half_whiteness(np.int16(v), np.int16(s))] += 1
+                contrast = np.int32(near[r, c]) - np.int32(far[r, c])
+                histograms[3, contrast if contrast > 0 else 0] += 1
+
+
+def _grass_model(sample: _SampleStatistics, params: VisionParams) -> GrassModel:
+    """The medians and IQR / 1.349 spreads of the candidates; the prior box if too few."""
+    fraction = sample.candidates / max(1, sample.pixels)
+    if sample.candidates == 0 or fraction < params.min_grass_fraction:
         return GrassModel(
             hue_deg=0.5 * (params.grass_hue_min_deg + params.grass_hue_max_deg),
             hue_spread_deg=0.25 * (params.grass_hue_max_deg - params.grass_hue_min_deg),
@@ -377,7 +424,7 @@ def estimate_grass(
             candidate_fraction=fraction,
             from_prior=True,
         )
-    quartiles = _quartiles(histograms.astype(np.float64))
+    quartiles = _quartiles(sample.histograms.astype(np.float64))
     medians = quartiles[:, 1]
     spreads = np.maximum(1.0, (quartiles[:, 2] - quartiles[:, 0]) / 1.349)
     return GrassModel(
@@ -391,33 +438,6 @@ def estimate_grass(
         candidate_fraction=fraction,
         from_prior=False,
     )
-
-
-@compiled
-def _grass_histograms(
-    hue: UInt8Array,
-    saturation: UInt8Array,
-    value: UInt8Array,
-    contrast: UInt8Array,
-    prior: Int16Array,
-    histograms: Int32Array,
-) -> int:
-    """Add the grass candidates' H, V, W / 2 + 128 and contrast to ``histograms`` (4, 256).
-
-    ``prior`` is the box (hue low, hue high, minimum saturation, minimum value), inclusive.
-    Returns the number of candidates.
-    """
-    hue_low, hue_high, min_saturation, min_value = prior[0], prior[1], prior[2], prior[3]
-    count = 0
-    for i in range(hue.size):
-        h, s, v = np.int16(hue[i]), np.int16(saturation[i]), np.int16(value[i])
-        if hue_low <= h <= hue_high and s >= min_saturation and v >= min_value:
-            count += 1
-            histograms[0, h] += 1
-            histograms[1, v] += 1
-            histograms[2, _half_whiteness(v, s)] += 1
-            histograms[3, contrast[i]] += 1
-    return count
 
 
 _QUARTILES = np.array([0.25, 0.5, 0.75])
@@ -784,12 +804,15 @@ def load_kernels() -> None:
     _mark_pixels_compiled(
         u8, u8[:1].copy(), u8[:1].copy(), u8[:1].copy(), u8[:1].copy(), np.zeros(12, dtype=np.int16)
     )
-    _grass_histograms(
-        u8,
-        u8.copy(),
-        u8.copy(),
-        u8.copy(),
-        np.zeros(4, dtype=np.int16),
+    plane = np.zeros((1, 1), dtype=np.uint8)
+    _count_samples(
+        np.zeros((1, 1, 3), dtype=np.uint8),
+        plane,
+        plane,
+        0,
+        1,
+        np.zeros(6, dtype=np.int32),
+        np.zeros(4, dtype=np.int64),
         np.zeros((4, 256), dtype=np.int32),
     )
     _quantile_levels(np.ones((1, 4)), _QUARTILES, np.empty((1, _QUARTILES.size)))
