@@ -406,6 +406,39 @@ def _compose_grass(
                 tile[r, c, ch] = np.uint8(min(max(value, np.float32(0.0)), np.float32(255.0)))
 
 
+@compiled
+def _barrel_quads(
+    grid: FloatArray, faces: IntArray, groups: IntArray, quads: Int32Array, starts: IntArray
+) -> None:
+    """The quads of a barrel's visible ``faces`` in fixed point, sorted by colour group.
+
+    ``grid`` (sides, levels, 2) holds the pixels of the barrel's vertices (each side's
+    column from the ground up), ``groups`` (sides, levels - 1) each quad's colour group.
+    Quad (face f, band j) has the corners (f, j), (f + 1, j), (f + 1, j + 1), (f, j + 1).
+    Within a group the quads keep their order (face by face, bottom up); group g's are
+    ``quads[starts[g]:starts[g + 1]]``.
+    """
+    sides, bands = grid.shape[0], grid.shape[1] - 1
+    starts[:] = 0
+    for f in faces:
+        for j in range(bands):
+            starts[groups[f, j] + 1] += 1
+    for g in range(1, starts.size):
+        starts[g] += starts[g - 1]
+    filled = starts[:-1].copy()
+    for f in faces:
+        following = (f + 1) % sides
+        for j in range(bands):
+            q = filled[groups[f, j]]
+            filled[groups[f, j]] += 1
+            corners = ((f, j), (following, j), (following, j + 1), (f, j + 1))
+            for k in range(4):
+                side, level = corners[k]
+                for axis in range(2):
+                    value = min(max(grid[side, level, axis], -_MAX_PIXEL), _MAX_PIXEL)
+                    quads[q, k, axis] = np.int32(np.rint(value * _ONE))
+
+
 def _shadow_offset(params: RenderParams) -> FloatArray:
     """Where the shadow of a point 1 m high falls, relative to its foot [m] (world)."""
     azimuth = math.radians(params.sun_azimuth_deg)
@@ -1054,6 +1087,14 @@ class CourseRenderer:
             for lvl in range(levels)
         ]
         self._lid_colour = _shade(p.barrel_orange_bgr, ambient + (1.0 - ambient) * float(sun[2]))
+        # compile (or load from numba's cache) the quad builder now, not in the first frame
+        _barrel_quads(
+            np.zeros((n, self._levels.size, 2)),
+            np.zeros(1, dtype=np.intp),
+            self._barrel_groups,
+            np.empty((self._levels.size - 1, 4, 2), dtype=np.int32),
+            np.empty(len(self._group_colours) + 1, dtype=np.intp),
+        )
         steps = 6 if self.camera.intrinsics.has_distortion else 1
         self._boxes = _box_pieces(self.course, p, steps)
 
@@ -1485,19 +1526,13 @@ class CourseRenderer:
         if valid[block].all() and (optical[block, 2] >= _NEAR).all():
             grid = pixels[block].reshape(n, levels, 2)
             if faces.size:
-                quads = np.stack(
-                    (grid[faces, :-1], grid[following, :-1], grid[following, 1:], grid[faces, 1:]),
-                    axis=2,
-                )
-                # one fillPoly per colour: sort the quads by their colour group
-                groups = self._barrel_groups[faces].ravel()
-                order = np.argsort(groups, kind="stable")
-                groups = groups[order]
-                fixed = _fixed(quads.reshape(-1, 4, 2)[order])
-                cuts = [0, *(np.flatnonzero(groups[1:] != groups[:-1]) + 1).tolist(), groups.size]
-                for a, b in itertools.pairwise(cuts):
-                    colour = self._group_colours[int(groups[a])]
-                    _fill(image, fixed[a:b], colour, cv2.LINE_8)
+                # one fillPoly per colour: the faces' quads sorted by their colour group
+                quads = np.empty((faces.size * (levels - 1), 4, 2), dtype=np.int32)
+                starts = np.empty(len(self._group_colours) + 1, dtype=np.intp)
+                _barrel_quads(grid, faces, self._barrel_groups, quads, starts)
+                for group, colour in enumerate(self._group_colours):
+                    if starts[group + 1] > starts[group]:
+                        _fill(image, quads[starts[group] : starts[group + 1]], colour, cv2.LINE_8)
             if draw.lid:
                 cv2.fillPoly(image, [_fixed(grid[:, -1])], self._lid_colour, cv2.LINE_8, _SHIFT)
             return
