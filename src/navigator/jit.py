@@ -1,10 +1,12 @@
-"""Compiling the few per-sector loops of the core with numba, typed for mypy.
+"""Compiling the few inherently sequential or per-pixel loops with numba, typed for mypy.
 
 The planner's alley logic is inherently sequential (segments merge, runs grow sector by
 sector); in CPython each of its ~100 iterations costs more than the whole numpy work of a
-cycle. numba compiles these loops to machine code once (and caches the result on disk), so
-they stay readable loops that run in microseconds. ``NAVIGATOR_NO_JIT=1`` runs them as
-plain Python, for debugging; results are the same either way.
+cycle. The segmentation's tests are one pass over the pixels instead of some twenty
+whole-plane OpenCV calls. numba compiles these loops to machine code once (and caches the
+result on disk), so they stay readable loops that run in microseconds.
+``NAVIGATOR_NO_JIT=1`` runs them as plain Python, for debugging: results are the same, but
+the per-pixel passes are then very slow.
 """
 
 from __future__ import annotations
