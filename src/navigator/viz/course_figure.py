@@ -123,11 +123,16 @@ def _draw_trajectory(
         end[0], end[1], marker="X", markersize=10, color="red", markeredgecolor="black", zorder=7
     )
     if outcome:
+        # the label goes towards the middle of the drawing, so that it stays inside the axes
+        (x0, x1), (y0, y1) = ax.dataLim.intervalx, ax.dataLim.intervaly
+        right, top = end[0] > 0.5 * (x0 + x1), end[1] > 0.5 * (y0 + y1)
         ax.annotate(
             outcome,
             xy=(end[0], end[1]),
-            xytext=(8, 8),
+            xytext=(-8 if right else 8, -8 if top else 8),
             textcoords="offset points",
+            ha="right" if right else "left",
+            va="top" if top else "bottom",
             fontsize=10,
             bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
             zorder=8,
