@@ -60,6 +60,7 @@ import numpy as np
 from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
 from navigator.geometry.frames import base_from_world, world_from_base
+from navigator.jit import compiled
 from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
 from navigator.perception.segmentation import Segment, scan_points, segment_scan
@@ -178,6 +179,9 @@ class NavigationManager:
         self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
         self.planner = make_planner(planner, config)
         guard.load_kernels()
+        _odom_from_scan(
+            np.ones(1), np.ones(1, dtype=np.bool_), 0.0, 0.1, np.zeros(6), np.empty((1, 2))
+        )
         self.state = RunState.IDLE
         self.transitions: list[Transition] = []
         self._laser: _Stamped | None = None
@@ -244,13 +248,17 @@ class NavigationManager:
 
     def _remember(self, scan: LaserScan, seen: BoolArray) -> None:
         """Keep the ``seen`` returns, in the odometry frame, for the footprint guard."""
-        mount = self.config.laser
-        angles = scan.angles()[seen] + mount.yaw
-        ranges = scan.ranges[seen]
-        base = np.column_stack(
-            (mount.x + ranges * np.cos(angles), mount.y + ranges * np.sin(angles))
+        mount, pose = self.config.laser, self.odometry.pose
+        points = np.empty((int(np.count_nonzero(seen)), 2))
+        _odom_from_scan(
+            scan.ranges,
+            seen,
+            scan.angle_min,
+            scan.angle_increment,
+            np.array([mount.x, mount.y, mount.yaw, pose.x, pose.y, pose.yaw]),
+            points,
         )
-        self.memory.add(world_from_base(self.odometry.pose, base), scan.stamp, self.travelled)
+        self.memory.add(points, scan.stamp, self.travelled)
 
     def guard_points(self, target: TargetEstimate | None = None) -> FloatArray:
         """The remembered laser points, in ``base_link`` now, less those of ``target``."""
@@ -366,3 +374,37 @@ class NavigationManager:
         if guarded:
             note += f"; {GUARD_NOTE}"
         return replace(base, command=command, note=note, guarded=guarded)
+
+
+@compiled
+def _odom_from_scan(
+    ranges: FloatArray,
+    seen: BoolArray,
+    angle_min: float,
+    angle_increment: float,
+    frames: FloatArray,
+    out: FloatArray,
+) -> None:
+    """The ``seen`` returns in the odometry frame: through ``laser2base``, then the pose.
+
+    ``frames`` holds the laser mount (x, y, yaw) in ``base_link`` and the vehicle's pose
+    (x, y, yaw) in the odometry frame.
+    """
+    mount_x, mount_y, mount_yaw, x, y, yaw = (
+        frames[0],
+        frames[1],
+        frames[2],
+        frames[3],
+        frames[4],
+        frames[5],
+    )
+    c, s = math.cos(yaw), math.sin(yaw)
+    n = 0
+    for i in range(ranges.size):
+        if seen[i]:
+            angle = (angle_min + angle_increment * i) + mount_yaw
+            base_x = mount_x + ranges[i] * math.cos(angle)
+            base_y = mount_y + ranges[i] * math.sin(angle)
+            out[n, 0] = x + c * base_x - s * base_y
+            out[n, 1] = y + s * base_x + c * base_y
+            n += 1

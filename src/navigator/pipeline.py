@@ -13,17 +13,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from navigator.config import NavigatorConfig
 from navigator.fusion.grid_vfh import (
     GridSectorTable,
     VisionHistogram,
-    grid_histogram,
+    grid_pod,
     grid_sector_table,
+    sector_seen_fraction,
 )
 from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms, sector_layout
 from navigator.perception.vision import VisionPipeline, VisionResult
 from navigator.planning import PlanResult, make_planner
-from navigator.types import CameraFrame, LaserScan, PolarHistogram
+from navigator.types import BoolArray, CameraFrame, FloatArray, LaserScan, PolarHistogram
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,6 +69,7 @@ class VisionFrontEnd:
         self.table: GridSectorTable = grid_sector_table(
             self.pipeline.geometry, sector_layout(config.vfh), config.laser, config.vfh
         )
+        self._seen: tuple[BoolArray, FloatArray] | None = None  # memo: seen cells, fraction
 
     @property
     def camera_ids(self) -> tuple[str, ...]:
@@ -75,7 +79,16 @@ class VisionFrontEnd:
     def process(self, frames: Sequence[CameraFrame], keep_masks: bool = False) -> VisionOutput:
         """Frames (any subset of the cameras) -> grid -> histogram."""
         result = self.pipeline.process(frames, keep_masks=keep_masks)
-        return VisionOutput(result, grid_histogram(result.grid, self.table))
+        seen = result.grid.seen
+        # The seen fraction depends on which cameras were usable only: it is the same cycle
+        # after cycle, and comparing the seen cells costs a seventh of recounting them.
+        if self._seen is None or not np.array_equal(self._seen[0], seen):
+            self._seen = (seen, sector_seen_fraction(result.grid, self.table))
+        histogram = VisionHistogram(
+            PolarHistogram(self.table.layout.centres, grid_pod(result.grid, self.table)),
+            self._seen[1],
+        )
+        return VisionOutput(result, histogram)
 
     def close(self) -> None:
         """Stop the pipeline's worker threads, if any."""

@@ -285,7 +285,7 @@ class AlleywayPlanner:
         index, tie = choose_alley(alleys)
         chosen = None if index < 0 else alleys.alley(index, self.layout.centres)
         in_corridor = pod > self._corridor_pod
-        corridor = float(np.min(raw, where=in_corridor, initial=1.0))
+        corridor = float(raw[in_corridor].min(initial=1.0))
         if chosen is None:
             command = SteeringCommand(0.0, 0.0)
             heading = alley_passability = 0.0
