@@ -1483,32 +1483,41 @@ class CourseRenderer:
         count = int(rng.poisson(p.glare_mean_count))
         if count == 0:
             return
-        draws = rng.random((count, 4))  # which footprint pixel, jitter u and v, radius
-        last = candidates.shape[0] - 1
-        index = np.minimum((draws[:, 0] * candidates.shape[0]).astype(np.intp), last)
+        # which footprint pixel, jitter u and v, radius; a handful of spots, so plain Python
+        draws = rng.random((count, 4)).tolist()
+        n = candidates.shape[0]
         low, high = p.glare_radius
-        radii = np.minimum(low + (high - low) * draws[:, 3], self._glare_largest[index])
+        spots: list[tuple[int, float, float, float]] = []  # candidate, jitter u, v, radius
+        for pick, du, dv, size in draws:
+            index = min(int(pick * n), n - 1)
+            radius = min(low + (high - low) * size, float(self._glare_largest[index]))
+            spots.append((index, du, dv, radius))
         if count > 1:
             # spots closer than _GLARE_SEPARATION to an earlier one would merge with it into
-            # one larger blob: drop them (a handful of spots: plain Python is quickest)
-            points = candidates[index].tolist()
-            apart = [
-                all(
+            # one larger blob: drop them
+            points = candidates[[spot[0] for spot in spots]].tolist()
+            spots = [
+                spot
+                for k, (spot, (x, y)) in enumerate(zip(spots, points, strict=True))
+                if all(
                     math.hypot(x - points[j][0], y - points[j][1]) >= _GLARE_SEPARATION
                     for j in range(k)
                 )
-                for k, (x, y) in enumerate(points)
             ]
-            index, radii, draws = index[apart], radii[apart], draws[apart]
-        centres = self._glare_pixels[index] + draws[:, 1:3] - 0.5
-        axes = radii[:, None] / self._glare_scale[index]
-        for (u, v), (au, av) in zip(
-            np.rint(centres * _ONE).astype(int).tolist(),
-            np.rint(axes * _ONE).astype(int).tolist(),
-            strict=True,
-        ):
+        for index, du, dv, radius in spots:
+            pu, pv = self._glare_pixels[index].tolist()
+            su, sv = self._glare_scale[index].tolist()
             cv2.ellipse(
-                image, (u, v), (au, av), 0.0, 0.0, 360.0, p.glare_bgr, -1, cv2.LINE_8, _SHIFT
+                image,
+                (round((pu + du - 0.5) * _ONE), round((pv + dv - 0.5) * _ONE)),
+                (round(radius / su * _ONE), round(radius / sv * _ONE)),
+                0.0,
+                0.0,
+                360.0,
+                p.glare_bgr,
+                -1,
+                cv2.LINE_8,
+                _SHIFT,
             )
 
     def _draw_barrel(
