@@ -439,6 +439,42 @@ def _barrel_quads(
                     quads[q, k, axis] = np.int32(np.rint(value * _ONE))
 
 
+@compiled
+def _spheres_in_view(
+    centres: FloatArray,
+    radii: FloatArray,
+    rotation: FloatArray,
+    translation: FloatArray,
+    normals: FloatArray,
+    offsets: FloatArray,
+    max_range: float,
+    seen: IntArray,
+) -> int:
+    """Write the indices of the spheres that may show in the image to ``seen``; their count.
+
+    A sphere may show when it is not wholly behind any of the culling planes (the four
+    sides of the view and the near plane, ``normals . p > offsets`` inside, in the optical
+    frame) and its nearest point is within ``max_range`` of the camera.
+    """
+    count = 0
+    for i in range(radii.size):
+        r = radii[i]
+        p0 = rotation[0, 0] * centres[i, 0] + rotation[0, 1] * centres[i, 1]
+        p0 += rotation[0, 2] * centres[i, 2] + translation[0]
+        p1 = rotation[1, 0] * centres[i, 0] + rotation[1, 1] * centres[i, 1]
+        p1 += rotation[1, 2] * centres[i, 2] + translation[1]
+        p2 = rotation[2, 0] * centres[i, 0] + rotation[2, 1] * centres[i, 1]
+        p2 += rotation[2, 2] * centres[i, 2] + translation[2]
+        inside = p0 * p0 + p1 * p1 + p2 * p2 < (max_range + r) * (max_range + r)
+        for k in range(normals.shape[0]):
+            distance = normals[k, 0] * p0 + normals[k, 1] * p1 + normals[k, 2] * p2
+            inside = inside and distance > offsets[k] - r
+        if inside:
+            seen[count] = i
+            count += 1
+    return count
+
+
 def _shadow_offset(params: RenderParams) -> FloatArray:
     """Where the shadow of a point 1 m high falls, relative to its foot [m] (world)."""
     azimuth = math.radians(params.sun_azimuth_deg)
@@ -955,6 +991,8 @@ class CourseRenderer:
             self._hull: FloatArray | None = np.asarray(hull, dtype=np.float64).reshape(-1, 2)
         else:
             self._hull = None
+        points = [] if self._hull is None else self._hull.tolist()
+        self._hull_points: list[tuple[float, float]] = [(x, y) for x, y in points]
         self._ground_from_image = cam.ground_from_image_homography() @ np.array(
             [[1.0, 0.0, 0.0], [0.0, 1.0, float(self._first_row)], [0.0, 0.0, 1.0]]
         )
@@ -1125,6 +1163,8 @@ class CourseRenderer:
         planes /= np.linalg.norm(planes, axis=1)[:, None]
         self._cull_normals = np.vstack((planes, [0.0, 0.0, 1.0]))
         self._cull_offsets = np.array([0.0, 0.0, 0.0, 0.0, _NEAR])
+        # compile (or load from numba's cache) the culling now, not in the first frame
+        self._visible(np.zeros((1, 3)), np.ones(1), np.eye(3), np.zeros(3))
 
     # -- per frame ------------------------------------------------------------------------
 
@@ -1246,14 +1286,14 @@ class CourseRenderer:
         p = self.params
         extent = p.tile_extent
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        hx, hy = self._hull[:, 0], self._hull[:, 1]
-        wx = c * hx - s * hy
-        wy = s * hx + c * hy
+        # the hull rotated into the world (a dozen points: plain Python is quickest)
+        wx = [c * hx - s * hy for hx, hy in self._hull_points]
+        wy = [s * hx + c * hy for hx, hy in self._hull_points]
         margin = _WINDOW_MARGIN * p.texture_resolution
-        i0 = math.floor((pose.x + float(wx.min()) - margin) / extent)
-        i1 = math.floor((pose.x + float(wx.max()) + margin) / extent)
-        j0 = math.floor((pose.y + float(wy.min()) - margin) / extent)
-        j1 = math.floor((pose.y + float(wy.max()) + margin) / extent)
+        i0 = math.floor((pose.x + min(wx) - margin) / extent)
+        i1 = math.floor((pose.x + max(wx) + margin) / extent)
+        j0 = math.floor((pose.y + min(wy) - margin) / extent)
+        j1 = math.floor((pose.y + max(wy) + margin) / extent)
         key = (i0, j0, i1, j1)
         if key != self._window_key or self._window is None:
             n = p.tile_texels
@@ -1328,15 +1368,25 @@ class CourseRenderer:
         translation = self._optical_from_base_rotation @ (shift - self._optical_origin)
         return rotation, translation
 
-    def _visible(self, optical: FloatArray, radii: FloatArray) -> npt.NDArray[np.bool_]:
-        """Which bounding spheres (optical centres (n, 3), radii) may show in the image."""
-        # signed distances to the four side planes and the near plane, all at once
-        inside = np.all(
-            optical @ self._cull_normals.T > self._cull_offsets - radii[:, None], axis=1
+    def _visible(
+        self, centres: FloatArray, radii: FloatArray, rotation: FloatArray, translation: FloatArray
+    ) -> IntArray:
+        """Which bounding spheres (world centres (n, 3), radii) may show in the image.
+
+        ``rotation`` and ``translation`` take world points into the optical frame.
+        """
+        seen = np.empty(radii.size, dtype=np.intp)
+        count = _spheres_in_view(
+            centres,
+            radii,
+            rotation,
+            translation,
+            self._cull_normals,
+            self._cull_offsets,
+            self.params.max_range,
+            seen,
         )
-        reach = self.params.max_range + radii
-        near = np.einsum("ij,ij->i", optical, optical) < reach * reach
-        return np.asarray(inside & near, dtype=np.bool_)
+        return seen[:count]
 
     def _frame_barrels(self, t: float) -> FloatArray:
         if self._leader is None:
@@ -1388,7 +1438,7 @@ class CourseRenderer:
         else:
             spheres = np.column_stack((barrels[:, :2], 0.5 * barrels[:, 3]))
             radii = np.hypot(barrels[:, 2], 0.5 * barrels[:, 3])
-        seen = np.flatnonzero(self._visible(spheres @ rotation.T + translation, radii))
+        seen = self._visible(spheres, radii, rotation, translation)
         if seen.size == 0:
             return 0
         rows = barrels[seen]
@@ -1422,8 +1472,12 @@ class CourseRenderer:
         boxes = self._boxes
         if boxes.heights.size == 0:
             return
-        centres = boxes.spheres[:, :3] @ rotation.T + translation
-        seen = np.flatnonzero(self._visible(centres, boxes.spheres[:, 3]))
+        seen = self._visible(
+            np.ascontiguousarray(boxes.spheres[:, :3]),
+            np.ascontiguousarray(boxes.spheres[:, 3]),
+            rotation,
+            translation,
+        )
         if seen.size == 0:
             return
         world_parts.append(boxes.faces[seen].reshape(-1, 3))
