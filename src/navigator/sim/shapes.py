@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import VehicleParams
+from navigator.jit import compiled
 from navigator.sim.course import Barrel, Box, Course, Leader, Point, Rectangle
 from navigator.types import FloatArray, IntArray, Pose2D
 
@@ -296,6 +297,33 @@ class DiscGrid:
         return self._buckets.get((math.floor(x / self.cell), math.floor(y / self.cell)), ())
 
 
+@compiled
+def _project_on_segments(
+    segments: FloatArray, i0: int, i1: int, x: float, y: float, s_lo: float, s_hi: float
+) -> tuple[float, float]:
+    """Arc length and squared distance of the point of segments ``i0..i1 - 1`` nearest (x, y).
+
+    Each row of ``segments`` is (start x, start y, dx, dy, arc length at start, length).
+    """
+    best_d2, best_s = math.inf, 0.0
+    for i in range(i0, min(i1, segments.shape[0])):
+        ax, ay, dx, dy, s0, length = segments[i]
+        if length > 0.0:
+            t = ((x - ax) * dx + (y - ay) * dy) / (length * length)
+            # Only the part of a segment inside the window counts: one long segment
+            # may reach far beyond it (the far leg of a hairpin, say).
+            lo = (s_lo - s0) / length if s0 < s_lo else 0.0
+            hi = (s_hi - s0) / length if s0 + length > s_hi else 1.0
+            t = max(min(t, hi), lo)
+        else:
+            t = 0.0
+        ex, ey = x - ax - t * dx, y - ay - t * dy
+        d2 = ex * ex + ey * ey
+        if d2 < best_d2:
+            best_d2, best_s = d2, s0 + t * length
+    return best_s, best_d2
+
+
 class RouteTrack:
     """A polyline with arc length: projects points onto it, optionally within a window."""
 
@@ -309,11 +337,8 @@ class RouteTrack:
         self.s_start = np.concatenate(([0.0], np.cumsum(lengths)[:-1]))
         self.s_end = self.s_start + lengths
         self.length = float(self.s_end[-1])
-        # Plain lists for the scalar projection below (it looks at a few segments at a time).
-        self._segments = [
-            (float(a[0]), float(a[1]), float(d[0]), float(d[1]), float(s0), float(n))
-            for a, d, s0, n in zip(self.starts, self.deltas, self.s_start, lengths, strict=True)
-        ]
+        # Plain lists for the bisections below; the projection itself is compiled.
+        self._segments = np.column_stack((self.starts, self.deltas, self.s_start, lengths))
         self._s_start = self.s_start.tolist()
         self._s_end = self.s_end.tolist()
 
@@ -325,23 +350,10 @@ class RouteTrack:
         Only the part of the route with arc length in ``[s_lo, s_hi]`` is searched, so that
         a route which doubles back is not short-cut onto its other leg.
         """
-        i0 = min(bisect.bisect_left(self._s_end, s_lo), len(self._segments) - 1)
+        count = self._segments.shape[0]
+        i0 = min(bisect.bisect_left(self._s_end, s_lo), count - 1)
         i1 = max(bisect.bisect_right(self._s_start, s_hi), i0 + 1)
-        best_d2, best_s = math.inf, 0.0
-        for ax, ay, dx, dy, s0, length in self._segments[i0:i1]:
-            if length > 0.0:
-                t = ((x - ax) * dx + (y - ay) * dy) / (length * length)
-                # Only the part of a segment inside the window counts: one long segment
-                # may reach far beyond it (the far leg of a hairpin, say).
-                lo = (s_lo - s0) / length if s0 < s_lo else 0.0
-                hi = (s_hi - s0) / length if s0 + length > s_hi else 1.0
-                t = max(min(t, hi), lo)
-            else:
-                t = 0.0
-            ex, ey = x - ax - t * dx, y - ay - t * dy
-            d2 = ex * ex + ey * ey
-            if d2 < best_d2:
-                best_d2, best_s = d2, s0 + t * length
+        best_s, best_d2 = _project_on_segments(self._segments, i0, i1, x, y, s_lo, s_hi)
         return best_s, math.sqrt(best_d2)
 
     def pose_at(self, s: float) -> tuple[Point, float]:
