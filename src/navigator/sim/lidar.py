@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import LaserMount
+from navigator.jit import compiled
 from navigator.sim.course import Course
 from navigator.sim.shapes import LeaderTrack, course_solids
 from navigator.types import FloatArray, IntArray, LaserScan, Pose2D
@@ -120,7 +121,17 @@ class SimulatedLms200:
         self._box_reach2 = (reach + self._box_bound) ** 2
         self._leader = LeaderTrack(course.leader) if course.leader is not None else None
         p = self.params
-        self._beam_angles = p.angle_min + p.angle_increment * np.arange(p.beam_count)
+        self._beam_angles: FloatArray = p.angle_min + p.angle_increment * np.arange(
+            p.beam_count, dtype=np.float64
+        )
+        # compile (or load from numba's cache) the cast now, not in the first scan
+        _cast_circle_beams(
+            np.zeros((1, 3)),
+            np.zeros(1, dtype=np.intp),
+            np.ones(1, dtype=np.intp),
+            self._beam_angles,
+            np.full(self._beam_angles.size, math.inf),
+        )
 
     @property
     def period(self) -> float:
@@ -270,14 +281,13 @@ class SimulatedLms200:
 
     def _cast_circles(self, candidates: _Candidates, ranges: FloatArray) -> None:
         """Lower ``ranges`` in place to each beam's nearest hit on the candidate circles."""
-        beams, k = self._pairs(candidates)
-        data = np.array(candidates.data)[k]  # bearing, distance, |o|^2 - r^2 per pair
-        # In the laser frame, with delta the angle from the circle's bearing to the beam:
-        # |t u - o|^2 = r^2  ->  t = b - sqrt(b^2 - (|o|^2 - r^2)), b = |o| cos(delta).
-        b = data[:, 1] * np.cos(self._beam_angles[beams] - data[:, 0])
-        disc = b * b - data[:, 2]
-        t = b - np.sqrt(np.maximum(disc, 0.0))
-        np.minimum.at(ranges, beams, np.where((disc >= 0.0) & (t >= 0.0), t, math.inf))
+        _cast_circle_beams(
+            np.array(candidates.data),  # bearing, distance, |o|^2 - r^2 per circle
+            np.array(candidates.first, dtype=np.intp),
+            np.array(candidates.counts, dtype=np.intp),
+            self._beam_angles,
+            ranges,
+        )
 
     def _cast_boxes(self, candidates: _Candidates, ranges: FloatArray) -> None:
         """Lower ``ranges`` in place to each beam's nearest hit on the candidate boxes."""
@@ -296,6 +306,29 @@ class SimulatedLms200:
         t_out = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
         hit = (t_in <= t_out) & (t_out >= 0.0)
         np.minimum.at(ranges, beams, np.where(hit, np.maximum(t_in, 0.0), math.inf))
+
+
+@compiled
+def _cast_circle_beams(
+    circles: FloatArray,
+    first: IntArray,
+    counts: IntArray,
+    beam_angles: FloatArray,
+    ranges: FloatArray,
+) -> None:
+    """Lower ``ranges`` to each beam's nearest hit on the circles, each over its own beams.
+
+    In the laser frame, with delta the angle from the circle's bearing to the beam:
+    ``|t u - o|^2 = r^2``  ->  ``t = b - sqrt(b^2 - (|o|^2 - r^2))``, ``b = |o| cos(delta)``.
+    """
+    for k in range(circles.shape[0]):
+        bearing, distance, power = circles[k, 0], circles[k, 1], circles[k, 2]
+        for beam in range(first[k], first[k] + counts[k]):
+            b = distance * math.cos(beam_angles[beam] - bearing)
+            disc = b * b - power
+            t = b - math.sqrt(max(disc, 0.0))
+            if disc >= 0.0 and t >= 0.0 and t < ranges[beam]:
+                ranges[beam] = t
 
 
 class _Candidates:
