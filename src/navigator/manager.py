@@ -61,6 +61,7 @@ from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
 from navigator.geometry.frames import base_from_world, world_from_base
 from navigator.jit import compiled
+from navigator.perception import segmentation
 from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
 from navigator.perception.segmentation import Segment, scan_points, segment_scan
@@ -179,9 +180,10 @@ class NavigationManager:
         self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
         self.planner = make_planner(planner, config)
         guard.load_kernels()
-        _odom_from_scan(
-            np.ones(1), np.ones(1, dtype=np.bool_), 0.0, 0.1, np.zeros(6), np.empty((1, 2))
-        )
+        segmentation.load_kernels()
+        ranges = np.ones(1)
+        ranges.setflags(write=False)  # as a LaserScan holds them
+        _odom_from_scan(ranges, np.ones(1, dtype=np.bool_), 0.0, 0.1, np.zeros(6), np.empty((1, 2)))
         self.state = RunState.IDLE
         self.transitions: list[Transition] = []
         self._laser: _Stamped | None = None

@@ -145,3 +145,47 @@ def test_a_mirrored_scan_gives_mirrored_segments(ranges: list[float]) -> None:
         assert m.centroid[0] == pytest.approx(s.centroid[0], abs=1e-9)
         assert m.centroid[1] == pytest.approx(-s.centroid[1], abs=1e-9)
         assert m.centre[1] == pytest.approx(-s.centre[1], abs=1e-9)
+
+
+def vectorised_segments(
+    laser: LaserScan, mount: LaserMount, jump: float
+) -> list[tuple[float, ...]]:
+    """The numpy formulation the compiled pass replaced (the reference, bit for bit)."""
+    valid = np.isfinite(laser.ranges) & (laser.ranges >= laser.range_min)
+    ranges = np.where(valid, laser.ranges, 0.0)
+    joined = valid[:-1] & valid[1:] & (np.abs(np.diff(ranges)) <= jump)
+    starts = np.flatnonzero(valid & ~np.concatenate(([False], joined)))
+    ends = np.flatnonzero(valid & ~np.concatenate((joined, [False])))
+    if starts.size == 0:
+        return []
+    points = scan_points(laser, mount)
+    zeroed = np.where(valid[:, None], points, 0.0)
+    cumulative = np.vstack((np.zeros((1, 2)), np.cumsum(zeroed, axis=0)))
+    counts = (ends - starts + 1).astype(np.float64)
+    centroids = (cumulative[ends + 1] - cumulative[starts]) / counts[:, None]
+    widths = np.hypot(*(points[ends] - points[starts]).T)
+    sight = centroids - np.array([mount.x, mount.y])
+    norms = np.hypot(sight[:, 0], sight[:, 1])
+    unit = sight / np.where(norms > 0.0, norms, 1.0)[:, None]
+    sin_half = np.sin(np.minimum(counts * laser.angle_increment / 2.0, math.pi / 2))
+    radii = norms * sin_half / (1.0 - math.pi / 4.0 * sin_half)
+    centres = centroids + unit * (math.pi / 4.0 * radii)[:, None]
+    nearest = np.minimum.reduceat(np.where(valid, laser.ranges, np.inf), starts)
+    return [
+        (starts[k], ends[k], *centroids[k], widths[k], nearest[k], radii[k], *centres[k])
+        for k in range(starts.size)
+    ]
+
+
+@given(ranges_lists, st.floats(0.01, 1.0), st.floats(-0.3, 0.3))
+def test_the_compiled_segmentation_is_the_vectorised_one(
+    ranges: list[float], jump: float, yaw: float
+) -> None:
+    increment = math.pi / 360
+    laser = scan(ranges, -increment * (len(ranges) - 1) / 2, increment, range_min=0.2)
+    mount = LaserMount(x=0.35, y=-0.05, yaw=yaw)
+    found = [
+        (s.first, s.last, *s.centroid, s.width, s.nearest, s.radius, *s.centre)
+        for s in segment_scan(laser, mount, jump)
+    ]
+    assert found == vectorised_segments(laser, mount, jump)

@@ -192,8 +192,12 @@ class LaserHistogrammer:
         self.mount = mount
         self.layout = sector_layout(params)
         self._tables: dict[tuple[int, float, float], LaserSectorTable] = {}
-        # Compile (or load from numba's cache) the kernel now, at start-up, not mid-run.
-        _closest_per_sector(np.ones(1), np.zeros(1, np.intp), np.ones(1, np.intp), 0.0)
+        # Compile (or load from numba's cache) the kernel now, at start-up, not mid-run, for
+        # the read-only arrays it gets (a LaserScan's ranges, a sector table's bounds).
+        ranges, starts, stops = np.ones(1), np.zeros(1, np.intp), np.ones(1, np.intp)
+        for array in (ranges, starts, stops):
+            array.setflags(write=False)
+        _closest_per_sector(ranges, starts, stops, 0.0)
 
     def histogram(self, scan: LaserScan) -> PolarHistogram:
         """The laser VFH of ``scan`` (section 3.5)."""

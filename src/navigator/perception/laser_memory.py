@@ -40,10 +40,11 @@ class LaserMemory:
         self._keys = np.empty(0, np.int64)
         self._stamps = np.empty(0)
         self._travelled = np.empty(0)  # odometry path length when each cell was last seen
-        # compile (or load from numba's cache) the merge now, not in the first cycle
+        # compile (or load from numba's cache) the kernels now, not in the first cycle
         _merged(
             np.zeros((0, 2)), 1.0, 0.0, 0.0, self._keys, self._stamps, self._travelled, 1.0, 1.0
         )
+        _cell_centres(self._keys, 1.0, np.empty((0, 2)))
 
     def __len__(self) -> int:
         return int(self._keys.size)

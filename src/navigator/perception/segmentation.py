@@ -48,7 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from navigator.config import LaserMount
-from navigator.types import BoolArray, FloatArray, LaserScan
+from navigator.jit import compiled
+from navigator.types import BoolArray, FloatArray, IntArray, LaserScan
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,39 +104,106 @@ def segment_scan(scan: LaserScan, mount: LaserMount, jump: float) -> tuple[Segme
         jump: [m] a range difference between neighbouring beams above this separates them.
     """
     valid = valid_beams(scan)
-    ranges = np.where(valid, scan.ranges, 0.0)
-    joined = valid[:-1] & valid[1:] & (np.abs(np.diff(ranges)) <= jump)
-    # A segment starts at a valid beam not joined to its left neighbour, ends at one not
-    # joined to its right neighbour.
-    starts = np.flatnonzero(valid & ~np.concatenate(([False], joined)))
-    ends = np.flatnonzero(valid & ~np.concatenate((joined, [False])))
-    if starts.size == 0:
-        return ()
-    points = scan_points(scan, mount)
-    zeroed = np.where(valid[:, None], points, 0.0)
-    cumulative = np.vstack((np.zeros((1, 2)), np.cumsum(zeroed, axis=0)))
-    counts = (ends - starts + 1).astype(np.float64)
-    centroids = (cumulative[ends + 1] - cumulative[starts]) / counts[:, None]
-    widths = np.hypot(*(points[ends] - points[starts]).T)
-    # Line of sight from the laser (not base_link's origin) through each centroid.
-    sight = centroids - np.array([mount.x, mount.y])
-    norms = np.hypot(sight[:, 0], sight[:, 1])
-    unit = sight / np.where(norms > 0.0, norms, 1.0)[:, None]
-    sin_half = np.sin(np.minimum(counts * scan.angle_increment / 2.0, math.pi / 2))
-    radii = norms * sin_half / (1.0 - math.pi / 4.0 * sin_half)
-    centres = centroids + unit * (math.pi / 4.0 * radii)[:, None]
-    # reduceat runs each minimum on to the next start; past a segment's end lie only beams
-    # without a return (inf here), which do not lower it.
-    nearest = np.minimum.reduceat(np.where(valid, scan.ranges, np.inf), starts)
+    n = scan.ranges.size
+    first, last = np.empty(n, dtype=np.intp), np.empty(n, dtype=np.intp)
+    values = np.empty((n, 7))  # centroid x, y, width, nearest, radius, centre x, y
+    count = _segment_beams(
+        np.ascontiguousarray(scan.ranges, dtype=np.float64),
+        valid,
+        scan.angle_min,
+        scan.angle_increment,
+        np.array([mount.x, mount.y, mount.yaw, jump]),
+        first,
+        last,
+        values,
+    )
+    rows = values[:count].tolist()
     return tuple(
         Segment(
-            first=int(starts[k]),
-            last=int(ends[k]),
-            centroid=(float(centroids[k, 0]), float(centroids[k, 1])),
-            width=float(widths[k]),
-            nearest=float(nearest[k]),
-            radius=float(radii[k]),
-            centre=(float(centres[k, 0]), float(centres[k, 1])),
+            first=int(first[k]),
+            last=int(last[k]),
+            centroid=(row[0], row[1]),
+            width=row[2],
+            nearest=row[3],
+            radius=row[4],
+            centre=(row[5], row[6]),
         )
-        for k in range(starts.size)
+        for k, row in enumerate(rows)
+    )
+
+
+@compiled
+def _segment_beams(
+    ranges: FloatArray,
+    valid: BoolArray,
+    angle_min: float,
+    angle_increment: float,
+    settings: FloatArray,
+    first: IntArray,
+    last: IntArray,
+    values: FloatArray,
+) -> int:
+    """The segments of one scan (module docstring) into ``first``, ``last`` and ``values``.
+
+    ``settings`` is the mount (x, y, yaw) and the jump [m]. Row k of ``values`` holds
+    segment k's centroid (x, y), width, nearest range, radius and centre (x, y). Returns the
+    number of segments. The centroids come from running sums over the scan, as the
+    vectorised formulation this replaced computed them, so the values agree bit for bit.
+    """
+    mount_x, mount_y, mount_yaw, jump = settings[0], settings[1], settings[2], settings[3]
+    n = ranges.size
+    xs, ys = np.empty(n), np.empty(n)
+    sum_x, sum_y = np.zeros(n + 1), np.zeros(n + 1)
+    for i in range(n):
+        angle = (angle_min + angle_increment * i) + mount_yaw
+        xs[i] = mount_x + ranges[i] * math.cos(angle)
+        ys[i] = mount_y + ranges[i] * math.sin(angle)
+        sum_x[i + 1] = sum_x[i] + (xs[i] if valid[i] else 0.0)
+        sum_y[i + 1] = sum_y[i] + (ys[i] if valid[i] else 0.0)
+    count = 0
+    i = 0
+    while i < n:
+        if not valid[i]:
+            i += 1
+            continue
+        start, nearest = i, ranges[i]
+        # a segment runs on while the next beam is valid and within the jump
+        while i + 1 < n and valid[i + 1] and abs(ranges[i + 1] - ranges[i]) <= jump:
+            i += 1
+            nearest = min(nearest, ranges[i])
+        end = i
+        beams = float(end - start + 1)
+        cx = (sum_x[end + 1] - sum_x[start]) / beams
+        cy = (sum_y[end + 1] - sum_y[start]) / beams
+        # line of sight from the laser (not base_link's origin) through the centroid
+        sx, sy = cx - mount_x, cy - mount_y
+        norm = math.hypot(sx, sy)
+        ux, uy = (sx / norm, sy / norm) if norm > 0.0 else (sx, sy)
+        sin_half = math.sin(min(beams * angle_increment / 2.0, math.pi / 2))
+        radius = norm * sin_half / (1.0 - math.pi / 4.0 * sin_half)
+        first[count], last[count] = start, end
+        values[count, 0], values[count, 1] = cx, cy
+        values[count, 2] = math.hypot(xs[end] - xs[start], ys[end] - ys[start])
+        values[count, 3] = nearest
+        values[count, 4] = radius
+        values[count, 5] = cx + ux * (math.pi / 4.0 * radius)
+        values[count, 6] = cy + uy * (math.pi / 4.0 * radius)
+        count += 1
+        i += 1
+    return count
+
+
+def load_kernels() -> None:
+    """Compile (or load from numba's cache) the segmentation now, not in the first cycle."""
+    ranges = np.ones(2)
+    ranges.setflags(write=False)  # as a LaserScan holds them
+    _segment_beams(
+        ranges,
+        np.ones(2, dtype=np.bool_),
+        0.0,
+        0.01,
+        np.zeros(4),
+        np.empty(2, dtype=np.intp),
+        np.empty(2, dtype=np.intp),
+        np.empty((2, 7)),
     )
