@@ -986,13 +986,12 @@ class CourseRenderer:
         step_mask[::_HULL_STEP, -1] = True
         step_mask[-1, -1] = True
         sample = ground[(seen & step_mask).ravel()]
+        # the convex hull as plain (x, y) pairs (a dozen points); empty: the camera sees no
+        # ground
+        self._hull: list[tuple[float, float]] = []
         if sample.shape[0] >= 3:
-            hull = cv2.convexHull(sample.astype(np.float32))
-            self._hull: FloatArray | None = np.asarray(hull, dtype=np.float64).reshape(-1, 2)
-        else:
-            self._hull = None
-        points = [] if self._hull is None else self._hull.tolist()
-        self._hull_points: list[tuple[float, float]] = [(x, y) for x, y in points]
+            hull = np.asarray(cv2.convexHull(sample.astype(np.float32)), dtype=np.float64)
+            self._hull = [(x, y) for x, y in hull.reshape(-1, 2).tolist()]
         self._ground_from_image = cam.ground_from_image_homography() @ np.array(
             [[1.0, 0.0, 0.0], [0.0, 1.0, float(self._first_row)], [0.0, 0.0, 1.0]]
         )
@@ -1281,14 +1280,14 @@ class CourseRenderer:
 
     def _texture_window(self, pose: Pose2D) -> tuple[UInt8Array, float, float] | None:
         """The tiles under the footprint at ``pose`` as one array, and its world origin."""
-        if self._hull is None:
+        if not self._hull:
             return None
         p = self.params
         extent = p.tile_extent
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         # the hull rotated into the world (a dozen points: plain Python is quickest)
-        wx = [c * hx - s * hy for hx, hy in self._hull_points]
-        wy = [s * hx + c * hy for hx, hy in self._hull_points]
+        wx = [c * hx - s * hy for hx, hy in self._hull]
+        wy = [s * hx + c * hy for hx, hy in self._hull]
         margin = _WINDOW_MARGIN * p.texture_resolution
         i0 = math.floor((pose.x + min(wx) - margin) / extent)
         i1 = math.floor((pose.x + max(wx) + margin) / extent)
