@@ -59,12 +59,12 @@ import numpy as np
 
 from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
-from navigator.geometry.frames import base_from_world, world_from_base
+from navigator.geometry.frames import base_from_world
 from navigator.jit import compiled
 from navigator.perception import segmentation
 from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
-from navigator.perception.segmentation import Segment, scan_points, segment_scan
+from navigator.perception.segmentation import Segment, segment_scan, valid_beams
 from navigator.perception.tracking import TargetEstimate, TargetTracker
 from navigator.planning import PlanResult, guard, make_planner
 from navigator.planning.guard import GuardParams, guarded_command
@@ -222,14 +222,21 @@ class NavigationManager:
         """A laser scan (stamped when it was taken); returns its histogram."""
         histogram = self.histogrammer.histogram(scan)
         self._laser = _Stamped(scan.stamp, histogram)
-        seen = (scan.ranges <= self.params.memory.reach) & (scan.ranges >= scan.range_min)
+        # every return in the odometry frame, once: the memory keeps those within reach
+        # (less the target's, when following)
+        valid = valid_beams(scan)
+        points = self._odom_points(scan, valid)
+        kept = scan.ranges[valid] <= self.params.memory.reach
         if self.mode == Mode.LEADER:
-            seen &= ~self._track(scan)
-        self._remember(scan, seen)
+            kept &= ~self._track(scan, valid, points)[valid]
+        self.memory.add(points[kept], scan.stamp, self.travelled)
         return histogram
 
-    def _track(self, scan: LaserScan) -> BoolArray:
-        """Update the target track with the scan; returns the beams that show the target."""
+    def _track(self, scan: LaserScan, valid: BoolArray, points_odom: FloatArray) -> BoolArray:
+        """Update the target track with the scan; returns the beams that show the target.
+
+        ``points_odom`` are the returns of the ``valid`` beams, in order, in odom.
+        """
         segments = segment_scan(scan, self.config.laser, self.config.leader.jump)
         taken: Segment | None = self.tracker.update(scan.stamp, segments, self.odometry.pose)
         target = np.zeros(scan.ranges.size, dtype=np.bool_)
@@ -237,8 +244,7 @@ class NavigationManager:
             target[taken.first : taken.last + 1] = True
         estimate = self.tracker.estimate(scan.stamp)
         if estimate is not None and not estimate.lost:
-            points = world_from_base(self.odometry.pose, scan_points(scan, self.config.laser))
-            target |= self._near_target(points, estimate)
+            target[valid] |= self._near_target(points_odom, estimate)
         return target
 
     def _near_target(self, points_odom: FloatArray, estimate: TargetEstimate) -> BoolArray:
@@ -248,19 +254,19 @@ class NavigationManager:
         near: BoolArray = np.einsum("ij,ij->i", offsets, offsets) <= reach * reach
         return near
 
-    def _remember(self, scan: LaserScan, seen: BoolArray) -> None:
-        """Keep the ``seen`` returns, in the odometry frame, for the footprint guard."""
+    def _odom_points(self, scan: LaserScan, valid: BoolArray) -> FloatArray:
+        """The ``valid`` returns of ``scan`` in the odometry frame, (n, 2), in beam order."""
         mount, pose = self.config.laser, self.odometry.pose
-        points = np.empty((int(np.count_nonzero(seen)), 2))
+        points = np.empty((int(np.count_nonzero(valid)), 2))
         _odom_from_scan(
             scan.ranges,
-            seen,
+            valid,
             scan.angle_min,
             scan.angle_increment,
             np.array([mount.x, mount.y, mount.yaw, pose.x, pose.y, pose.yaw]),
             points,
         )
-        self.memory.add(points, scan.stamp, self.travelled)
+        return points
 
     def guard_points(self, target: TargetEstimate | None = None) -> FloatArray:
         """The remembered laser points, in ``base_link`` now, less those of ``target``."""
