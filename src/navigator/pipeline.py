@@ -19,7 +19,7 @@ from navigator.config import NavigatorConfig
 from navigator.fusion.grid_vfh import (
     GridSectorTable,
     VisionHistogram,
-    grid_pod,
+    grid_histogram,
     grid_sector_table,
     sector_seen_fraction,
 )
@@ -84,11 +84,7 @@ class VisionFrontEnd:
         # after cycle, and comparing the seen cells costs a seventh of recounting them.
         if self._seen is None or not np.array_equal(self._seen[0], seen):
             self._seen = (seen, sector_seen_fraction(result.grid, self.table))
-        histogram = VisionHistogram(
-            PolarHistogram(self.table.layout.centres, grid_pod(result.grid, self.table)),
-            self._seen[1],
-        )
-        return VisionOutput(result, histogram)
+        return VisionOutput(result, grid_histogram(result.grid, self.table, self._seen[1]))
 
     def close(self) -> None:
         """Stop the pipeline's worker threads, if any."""

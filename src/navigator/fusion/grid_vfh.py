@@ -160,11 +160,17 @@ def sector_seen_fraction(grid: EvidenceGrid, table: GridSectorTable) -> FloatArr
     return fraction
 
 
-def grid_histogram(grid: EvidenceGrid, table: GridSectorTable) -> VisionHistogram:
-    """The vision VFH of an evidence grid, with the seen fraction of each sector."""
+def grid_histogram(
+    grid: EvidenceGrid, table: GridSectorTable, seen_fraction: FloatArray | None = None
+) -> VisionHistogram:
+    """The vision VFH of an evidence grid, with the seen fraction of each sector.
+
+    ``seen_fraction``: :func:`sector_seen_fraction` of this grid, when the caller has it
+    already (it depends on ``grid.seen`` only).
+    """
     return VisionHistogram(
         PolarHistogram(table.layout.centres, grid_pod(grid, table)),
-        sector_seen_fraction(grid, table),
+        sector_seen_fraction(grid, table) if seen_fraction is None else seen_fraction,
     )
 
 
