@@ -66,6 +66,45 @@ def test_bad_config_names_file_line_and_key(tmp_path: Path, text: str, message: 
         load_config(path)
 
 
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "laser_validity:\n  min_valid_fraction: 1.5\n",
+            (
+                r"robot.yaml:2: laser_validity: laser_validity.min_valid_fraction must lie in "
+                r"\[0, 1\], got 1.5"
+            ),
+        ),
+        (
+            "laser_validity:\n  unknown_distance: 0\n",
+            r"laser_validity.unknown_distance must be > 0, got 0.0",
+        ),
+        ("laser_validity:\n  sparse_speed: -1\n", r"laser_validity.sparse_speed must be finite"),
+        (
+            "clearance:\n  heading_error_deg: 90\n",
+            r"robot.yaml:2: clearance: clearance.heading_error_deg must lie in \(0, 90\)",
+        ),
+        ("clearance:\n  step: 0\n", r"clearance.step must be > 0, got 0.0"),
+        ("clearance:\n  latency: -0.1\n", r"clearance.latency must be finite and >= 0"),
+        (  # beyond the look-ahead eq. 1 gives 0: unknown would be free
+            "vfh:\n  look_ahead: 4.0\nlaser_validity:\n  unknown_distance: 4.0\n",
+            (
+                r"robot.yaml:1: top level: laser_validity.unknown_distance must be < "
+                r"vfh.look_ahead \(4.0 m"
+            ),
+        ),
+    ],
+)
+def test_bad_laser_validity_and_clearance_values_name_the_field(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    path = tmp_path / "robot.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_config(path)
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="cannot read config"):
         load_config(tmp_path / "nope.yaml")

@@ -151,7 +151,7 @@ def test_leader_mode_follows_the_target_and_its_trail_does_not_block_the_guard(
     # 1 m/s + 1/s x (2.49 - 2.0) m: the leader's speed plus closing the gap
     assert cycle.command.speed == pytest.approx(1.0 + (1.5 + now - 2.0), abs=0.1)
     assert not cycle.guarded
-    assert len(manager.memory) == 0  # none of the leader's points were remembered
+    assert manager.map.counts().returns == 0  # none of the leader's points were remembered
     assert cycle.plan is None
     assert cycle.note.startswith("leader: following")
 
@@ -165,7 +165,7 @@ def test_leader_mode_still_guards_against_other_obstacles(
     assert cycle.target is not None
     assert not cycle.target.lost
     assert cycle.guarded
-    assert len(manager.memory) > 0
+    assert manager.map.counts().returns > 0
     assert "footprint guard" in cycle.note
 
 

@@ -273,6 +273,47 @@ class VisionParams:
 
 
 @dataclass(frozen=True, slots=True)
+class MapParams:
+    """The local map: a rolling grid in the odometry frame (:mod:`navigator.mapping.local_map`).
+
+    ``size`` is the least side of the square window around the vehicle; it must hold the
+    sensors' reach twice over (the look-ahead and the guard's reach, both ahead and behind),
+    so that two cells sharing one storage slot are never both in view. The window has a
+    power of two of cells (a slot is then a cell index's low bits): 256 x 6 cm = 15.36 m.
+    """
+
+    cell_size: float = 0.06  # [m] the evidence grid's cells (paper, section 3.4)
+    size: float = 14.4  # [m] at least: 256 x 256 cells of 6 cm
+    forget_distance: float = 3.0  # [m] driven since a cell was last observed: forgotten
+    max_age: float = 20.0  # [s] forgotten after this in any case (moving things, drift)
+    mark_distance: float = 10.0  # [m] driven since a trap mouth was marked: forgotten
+    laser_reach: float = 5.0  # [m] returns this close to the laser are remembered
+    ground_evidence: float = 0.1  # camera evidence at or above this (1 of 9 sub-cells) is a mark
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) and value > 0.0):
+                msg = f"mapping.{f.name} must be finite and > 0, got {value!r}"
+                raise ValueError(msg)
+        if self.size < 12.0:
+            msg = f"mapping.size must be >= 12 m (the sensors' reach both ways), got {self.size}"
+            raise ValueError(msg)
+        if self.size / self.cell_size > 4096:
+            msg = f"mapping.size / cell_size must be <= 4096 cells, got {self.cells}"
+            raise ValueError(msg)
+        if self.ground_evidence > 1.0:
+            msg = f"mapping.ground_evidence must lie in (0, 1], got {self.ground_evidence}"
+            raise ValueError(msg)
+
+    @property
+    def cells(self) -> int:
+        """Cells along each side of the window: the least power of two that covers ``size``."""
+        least = math.ceil(self.size / self.cell_size - 1e-9)
+        return 1 << max(0, least - 1).bit_length()
+
+
+@dataclass(frozen=True, slots=True)
 class LeaderParams:
     """Follow the leader (paper, section 3.2): segmentation, target tracking, the controller.
 
@@ -320,6 +361,158 @@ class LeaderParams:
             raise ValueError(msg)
 
 
+# The recovery steps :mod:`navigator.planning.recovery` implements, in their default order.
+RECOVERY_STEPS = ("back_up", "mark_mouth", "turn", "go_on")
+
+
+@dataclass(frozen=True, slots=True)
+class RecoveryParams:
+    """Progress monitor, recovery sequence, trap escape and direction of travel.
+
+    See :mod:`navigator.planning.recovery` and docs/navigation.md, "Recovery", for what
+    each number does and why its default.
+    """
+
+    enabled: bool = True  # False: the monitor never fires (the direction of travel is kept)
+    sequence: tuple[str, ...] = RECOVERY_STEPS  # the steps run, in order, when it fires
+    # the progress monitor (after Nav2's progress checker)
+    progress_window: float = 4.0  # [s] a fifth of the judge's 20 s stuck window
+    min_progress: float = 0.5  # [m] along the direction of travel within the window
+    oscillation_flips: int = 4  # turn-rate sign flips within the window ...
+    oscillation_min_turn_rate: float = 0.15  # [rad/s] ... of turns at least this fast ...
+    oscillation_max_progress: float = 1.0  # [m] ... while progressing less than this
+    max_cycle_gap: float = 0.5  # [s] a longer gap between cycles (not running) restarts it
+    # the direction of travel and the path driven
+    travel_distance: float = 3.0  # [m] its bearing is that of the last 3 m driven forwards
+    trail_spacing: float = 0.05  # [m] between recorded positions
+    trail_length: float = 10.0  # [m] of path driven kept for backing up
+    back_angle_deg: float = 100.0  # bearings farther than this from it lead back
+    # the sequence
+    backup_distance: float = 1.0  # [m] reversed along the path driven
+    backup_speed: float = 0.5  # [m/s]
+    backup_lookahead: float = 0.6  # [m] pure pursuit on the path behind
+    opening_passability: float = 0.3  # a sector is open at this eq. 2 passability or more
+    turn_rate: float = 1.0  # [rad/s] most turning rate of the recovery's steps
+    turn_gain: float = 2.0  # [1/s] turning rate per radian of heading error
+    turn_tolerance_deg: float = 5.0  # TURN ends this close to the opening's bearing
+    go_on_distance: float = 1.5  # [m]
+    go_on_speed: float = 0.8  # [m/s]
+    phase_timeout: float = 2.0  # [s] past its expected duration, a step gives way to the next
+    # trap escape
+    trap_radius: float = 3.0  # [m] recoveries starting this close are at one place
+    mouth_attempt: int = 2  # from this attempt at one place on, its mouth is marked (once)
+    mouth_setback: float = 1.5  # [m] along the path driven, before the stuck point
+    mouth_band: float = 1.0  # [m] obstacles this far ahead of or behind the mouth bound it
+    mouth_clearance: float = 0.3  # [m] the front stops this far behind the mouth
+    max_mouth_width: float = 2.5  # [m]
+    max_attempts: int = 3  # recoveries at one place; the next firing gives up
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool | tuple):
+                continue
+            if not (math.isfinite(value) and value > 0.0):
+                msg = f"recovery.{f.name} must be finite and > 0, got {value!r}"
+                raise ValueError(msg)
+        unknown = [step for step in self.sequence if step not in RECOVERY_STEPS]
+        if unknown or len(set(self.sequence)) != len(self.sequence):
+            msg = (
+                f"recovery.sequence must name distinct steps of {', '.join(RECOVERY_STEPS)}, "
+                f"got {list(self.sequence)}"
+            )
+            raise ValueError(msg)
+        bounds = {  # name: (lowest, highest) allowed, inclusive
+            "oscillation_flips": (2, math.inf),
+            "back_angle_deg": (90.0, 180.0),
+            "opening_passability": (0.0, 1.0),
+            "turn_tolerance_deg": (0.0, 45.0),
+            "mouth_attempt": (1, self.max_attempts),
+        }
+        for name, (lowest, highest) in bounds.items():
+            value = getattr(self, name)
+            if not lowest <= value <= highest:
+                msg = f"recovery.{name} must lie in [{lowest}, {highest}], got {value!r}"
+                raise ValueError(msg)
+        if self.trail_spacing >= self.backup_lookahead:
+            msg = (
+                f"recovery.trail_spacing must be < backup_lookahead ({self.backup_lookahead}), "
+                f"got {self.trail_spacing}"
+            )
+            raise ValueError(msg)
+        needed = max(self.backup_distance, self.mouth_setback) + self.backup_lookahead
+        if self.trail_length < needed:
+            msg = (
+                f"recovery.trail_length must hold the back-up and its look-ahead (>= {needed:g} m)"
+                f", got {self.trail_length}"
+            )
+            raise ValueError(msg)
+
+
+@dataclass(frozen=True, slots=True)
+class LaserValidityParams:
+    """Unknown is not free: what the laser's invalid beams and narrow scans cost.
+
+    See :mod:`navigator.fusion.vfh` (the unknown sectors) and
+    :mod:`navigator.planning.caps` (the speed caps); docs/navigation.md, "Unknown is not free".
+    """
+
+    # a sector with no valid reading (every beam NaN) or no beam at all counts as blocked
+    # this far from the laser: beyond the stopping distance at top speed (1.75 m), so that
+    # it slows and turns the vehicle away but never stops it on its own
+    unknown_distance: float = 2.0  # [m], below vfh.look_ahead (else unknown would be free)
+    min_valid_fraction: float = 0.5  # fewer of the scan's beams valid than this ...
+    sparse_speed: float = 1.0  # [m/s] ... caps the speed here
+    narrow_fov_speed: float = 1.0  # [m/s] cap for a scan narrower than the sector layout
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) and value >= 0.0):
+                msg = f"laser_validity.{f.name} must be finite and >= 0, got {value!r}"
+                raise ValueError(msg)
+        if self.unknown_distance <= 0.0:
+            msg = f"laser_validity.unknown_distance must be > 0, got {self.unknown_distance!r}"
+            raise ValueError(msg)
+        if self.min_valid_fraction > 1.0:
+            msg = (
+                f"laser_validity.min_valid_fraction must lie in [0, 1], "
+                f"got {self.min_valid_fraction!r}"
+            )
+            raise ValueError(msg)
+
+
+@dataclass(frozen=True, slots=True)
+class ClearanceParams:
+    """The side-clearance speed cap (:mod:`navigator.planning.clearance`).
+
+    The deceleration is the motor controller's own limit, ``vehicle.max_wheel_accel`` at
+    the rim (1.98 m/s^2); docs/navigation.md, "Side clearance", derives the rest.
+    """
+
+    # heading error bound while stopping: 11 deg gives <= 1.0 m/s at 0.05 m of clearance
+    heading_error_deg: float = 11.0
+    latency: float = 1.0 / 37.5  # [s] one navigation cycle before a stop is commanded
+    # the swept body is sampled this often along the path and in heading: within 2.4 mm of
+    # the continuous sweep (tests/planning/test_clearance.py)
+    step: float = 0.01  # [m]
+    angle_step_deg: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) and value >= 0.0):
+                msg = f"clearance.{f.name} must be finite and >= 0, got {value!r}"
+                raise ValueError(msg)
+        if not 0.0 < self.heading_error_deg < 90.0:
+            msg = f"clearance.heading_error_deg must lie in (0, 90), got {self.heading_error_deg!r}"
+            raise ValueError(msg)
+        for name in ("step", "angle_step_deg"):
+            if getattr(self, name) <= 0.0:
+                msg = f"clearance.{name} must be > 0, got {getattr(self, name)!r}"
+                raise ValueError(msg)
+
+
 @dataclass(frozen=True, slots=True)
 class NavigatorConfig:
     """Every parameter of the stack, one section per concern."""
@@ -335,6 +528,19 @@ class NavigatorConfig:
     grid: GridParams = field(default_factory=GridParams)
     vision: VisionParams = field(default_factory=VisionParams)
     leader: LeaderParams = field(default_factory=LeaderParams)
+    laser_validity: LaserValidityParams = field(default_factory=LaserValidityParams)
+    clearance: ClearanceParams = field(default_factory=ClearanceParams)
+    recovery: RecoveryParams = field(default_factory=RecoveryParams)
+    mapping: MapParams = field(default_factory=MapParams)
+
+    def __post_init__(self) -> None:
+        if self.laser_validity.unknown_distance >= self.vfh.look_ahead:
+            msg = (
+                "laser_validity.unknown_distance must be < vfh.look_ahead "
+                f"({self.vfh.look_ahead} m; beyond it unknown would count as free), "
+                f"got {self.laser_validity.unknown_distance}"
+            )
+            raise ValueError(msg)
 
 
 # --- loading ---------------------------------------------------------------------------

@@ -10,11 +10,17 @@ each, knows how old each is, and on every cycle fuses what is fresh enough:
 * encoders older than ``encoder_stale`` (0.2 s) -> stop: the motor controller is not
   answering.
 
+The manager keeps the **local map** (:mod:`navigator.mapping.local_map`): a rolling grid in
+the odometry frame (dead reckoning from the encoders, section 3.3) into which every scan
+writes its returns and every vision cycle its evidence grid, each at the pose the vehicle
+had when the sensor sampled it (the odometry history interpolated to the sample's stamp:
+motion compensation). The vision histogram the planner fuses is computed from the map at
+every cycle, so paint and potholes that have passed under the cameras' near edge, and
+obstacles that have left the laser's view, still count.
+
 Before a command leaves, the footprint guard (:mod:`navigator.planning.guard`) sweeps the
-footprint along it against the laser returns near the vehicle, remembered in the odometry
-frame (dead reckoning from the encoders, section 3.3;
-:mod:`navigator.perception.laser_memory`), so that obstacles the vehicle is passing still
-count after they leave the laser's view.
+vehicle along it: the body against the remembered laser returns, the wheels (and the body)
+against the remembered camera marks on the ground.
 
 It also owns the run state: ``idle`` until started, ``running``, ``stopped`` (by the user)
 and ``estop`` (emergency stop, until cleared by a new start). Each transition is logged
@@ -50,31 +56,39 @@ sends its commands on.
 
 from __future__ import annotations
 
+import bisect
 import enum
 import logging
 import math
+from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from navigator.config import NavigatorConfig
-from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms
-from navigator.geometry.frames import base_from_world
+from navigator.fusion.grid_vfh import VisionHistogram, grid_histogram, grid_sector_table
+from navigator.fusion.vfh import LaserHistogram, LaserHistogrammer, fuse_histograms
+from navigator.geometry.frames import base_from_world, world_from_base
+from navigator.geometry.grid import grid_from_params
 from navigator.jit import compiled
+from navigator.mapping.local_map import LocalMap
 from navigator.perception import segmentation
-from navigator.perception.laser_memory import LaserMemory, LaserMemoryParams
 from navigator.perception.odometry import Odometry
 from navigator.perception.segmentation import Segment, segment_scan, valid_beams
 from navigator.perception.tracking import TargetEstimate, TargetTracker
 from navigator.planning import PlanResult, guard, make_planner
+from navigator.planning.caps import capped, history_free_caps
 from navigator.planning.guard import GuardParams, guarded_command
 from navigator.planning.leader import follow_command
+from navigator.planning.recovery import Recovery, RecoveryPhase, RecoveryStep
 from navigator.types import (
     BoolArray,
     EncoderReading,
+    EvidenceGrid,
     FloatArray,
     LaserScan,
     PolarHistogram,
+    Pose2D,
     SteeringCommand,
 )
 
@@ -119,7 +133,7 @@ class ManagerParams:
     encoder_stale: float = 0.2
     degraded_speed: float = 1.0
     guard: GuardParams = field(default_factory=GuardParams)
-    memory: LaserMemoryParams = field(default_factory=LaserMemoryParams)
+    pose_history: float = 2.0  # [s] of odometry kept to place late samples where they were
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,12 +162,20 @@ class CycleResult:
     note: str  # why the command is what it is, beyond the planner's own reason
     guarded: bool = False  # the footprint guard changed the planner's command
     target: TargetReport | None = None  # leader mode: the followed target; None otherwise
+    recovery: RecoveryPhase = RecoveryPhase.NAVIGATE  # the recovery's phase (autonomous)
 
 
 @dataclass(frozen=True, slots=True)
 class _Stamped:
     stamp: float
     histogram: PolarHistogram
+
+
+@dataclass(frozen=True, slots=True)
+class _StampedScan:
+    stamp: float
+    histogram: PolarHistogram
+    analysis: LaserHistogram  # unknown sectors, valid share, field of view
 
 
 class NavigationManager:
@@ -177,7 +199,7 @@ class NavigationManager:
             raise ValueError(msg) from None
         self.params = params if params is not None else ManagerParams()
         self.expect_cameras = expect_cameras
-        self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
+        self.histogrammer = LaserHistogrammer(config.vfh, config.laser, config.laser_validity)
         self.planner = make_planner(planner, config)
         guard.load_kernels()
         segmentation.load_kernels()
@@ -186,13 +208,25 @@ class NavigationManager:
         _odom_from_scan(ranges, np.ones(1, dtype=np.bool_), 0.0, 0.1, np.zeros(6), np.empty((1, 2)))
         self.state = RunState.IDLE
         self.transitions: list[Transition] = []
-        self._laser: _Stamped | None = None
+        self._laser: _StampedScan | None = None
         self._vision: _Stamped | None = None
         self._encoder_stamp = -math.inf
         self.odometry = Odometry(config.odometry)
         self.travelled = 0.0  # [m] odometry path length
-        self.memory = LaserMemory(self.params.memory)
+        # (stamp, pose, travelled) of every odometry update within pose_history
+        self._poses: deque[tuple[float, Pose2D, float]] = deque()
+        self.map = LocalMap(config.mapping)
+        self._grid_geometry = grid_from_params(config.grid)
+        self._grid_table = grid_sector_table(
+            self._grid_geometry, self.histogrammer.layout, config.laser, config.vfh
+        )
+        # vision came as histograms without grids (a log of an older version): fuse those
+        self._histograms_only = False
+        self._grids = False  # a camera grid is in the map
         self.tracker = TargetTracker(config.leader)
+        self.recovery = Recovery(config.recovery, config)
+        # (stamp, phase, note) of every change of recovery phase, as transitions are kept
+        self.recovery_changes: list[tuple[float, RecoveryPhase, RecoveryPhase, str]] = []
 
     # --- run state ---------------------------------------------------------------------
 
@@ -205,7 +239,9 @@ class NavigationManager:
         self.state = after
 
     def start(self, stamp: float, reason: str = "start") -> None:
-        """Begin (or resume) driving; also clears an emergency stop."""
+        """Begin (or resume) driving; also clears an emergency stop and the recovery's past."""
+        if self.state != RunState.RUNNING:
+            self.recovery.reset()
         self._go(stamp, RunState.RUNNING, reason)
 
     def stop(self, stamp: float, reason: str = "stop") -> None:
@@ -220,16 +256,18 @@ class NavigationManager:
 
     def on_scan(self, scan: LaserScan) -> PolarHistogram:
         """A laser scan (stamped when it was taken); returns its histogram."""
-        histogram = self.histogrammer.histogram(scan)
-        self._laser = _Stamped(scan.stamp, histogram)
-        # every return in the odometry frame, once: the memory keeps those within reach
-        # (less the target's, when following)
+        analysis = self.histogrammer.analyse(scan)
+        histogram = analysis.histogram
+        self._laser = _StampedScan(scan.stamp, histogram, analysis)
+        # every return in the odometry frame, once, at the pose of the scan's time: the map
+        # keeps those within reach (less the target's, when following)
+        pose, travelled = self.pose_at(scan.stamp)
         valid = valid_beams(scan)
-        points = self._odom_points(scan, valid)
-        kept = scan.ranges[valid] <= self.params.memory.reach
+        points = self._odom_points(scan, valid, pose)
+        kept = scan.ranges[valid] <= self.config.mapping.laser_reach
         if self.mode == Mode.LEADER:
             kept &= ~self._track(scan, valid, points)[valid]
-        self.memory.add(points[kept], scan.stamp, self.travelled)
+        self.map.add_returns(points[kept], scan.stamp, travelled)
         return histogram
 
     def _track(self, scan: LaserScan, valid: BoolArray, points_odom: FloatArray) -> BoolArray:
@@ -254,9 +292,9 @@ class NavigationManager:
         near: BoolArray = np.einsum("ij,ij->i", offsets, offsets) <= reach * reach
         return near
 
-    def _odom_points(self, scan: LaserScan, valid: BoolArray) -> FloatArray:
-        """The ``valid`` returns of ``scan`` in the odometry frame, (n, 2), in beam order."""
-        mount, pose = self.config.laser, self.odometry.pose
+    def _odom_points(self, scan: LaserScan, valid: BoolArray, pose: Pose2D) -> FloatArray:
+        """The ``valid`` returns of ``scan`` seen from ``pose``, in odom, (n, 2), in beam order."""
+        mount = self.config.laser
         points = np.empty((int(np.count_nonzero(valid)), 2))
         _odom_from_scan(
             scan.ranges,
@@ -269,15 +307,41 @@ class NavigationManager:
         return points
 
     def guard_points(self, target: TargetEstimate | None = None) -> FloatArray:
-        """The remembered laser points, in ``base_link`` now, less those of ``target``."""
-        points = self.memory.points()
+        """The remembered obstacle points, in ``base_link`` now, less those of ``target``."""
+        p, pose = self.params.guard, self.odometry.pose
+        points = self.map.obstacle_points(pose, p.reach, self._now, self.travelled)
         if target is not None and not target.lost:
-            points = points[~self._near_target(points, target)]
-        return base_from_world(self.odometry.pose, points)
+            points_odom = world_from_base(pose, points)
+            points = points[~self._near_target(points_odom, target)]
+        return points
 
-    def on_vision(self, stamp: float, histogram: PolarHistogram | None) -> None:
-        """The vision histogram of the frames taken at ``stamp``; None: no usable evidence."""
+    def ground_points(self) -> FloatArray:
+        """The remembered camera marks on the ground, in ``base_link`` now."""
+        reach = self.params.guard.reach
+        return self.map.ground_points(self.odometry.pose, reach, self._now, self.travelled)
+
+    def on_vision(
+        self,
+        stamp: float,
+        histogram: PolarHistogram | None,
+        grid: EvidenceGrid | None = None,
+    ) -> None:
+        """The vision histogram and evidence grid of the frames taken at ``stamp``.
+
+        None (both): no usable evidence. ``grid`` is the grid the histogram was made of; it
+        goes into the local map at the pose of ``stamp`` (autonomous mode), and the
+        planner's vision histogram is then computed from the map. Without a grid (a log of
+        an older version) the histogram is fused as it is.
+        """
         self._vision = None if histogram is None else _Stamped(stamp, histogram)
+        if histogram is None or self.mode != Mode.AUTONOMOUS:
+            return
+        if grid is None:
+            self._histograms_only = True
+            return
+        pose, travelled = self.pose_at(stamp)
+        self.map.add_grid(grid, pose, stamp, travelled)
+        self._grids = True
 
     def on_encoders(self, reading: EncoderReading) -> None:
         """Encoder counts arrived (the motor controller is alive); dead-reckon with them."""
@@ -285,7 +349,47 @@ class NavigationManager:
             before = self.odometry.pose
             after = self.odometry.update(reading).pose
             self.travelled += math.hypot(after.x - before.x, after.y - before.y)
+            poses = self._poses
+            poses.append((reading.stamp, after, self.travelled))
+            while poses[0][0] < reading.stamp - self.params.pose_history:
+                poses.popleft()
         self._encoder_stamp = reading.stamp
+
+    def pose_at(self, stamp: float) -> tuple[Pose2D, float]:
+        """The odometry pose and path length at ``stamp``, interpolated in the history.
+
+        After the latest update: the latest (the vehicle is taken to be where it was last
+        known); before the oldest kept: the oldest.
+        """
+        poses = self._poses
+        if not poses or stamp >= poses[-1][0]:
+            return self.odometry.pose, self.travelled
+        if stamp <= poses[0][0]:
+            return poses[0][1], poses[0][2]
+        stamps = [entry[0] for entry in poses]
+        i = bisect.bisect_right(stamps, stamp)
+        (t0, a, d0), (t1, b, d1) = poses[i - 1], poses[i]
+        f = (stamp - t0) / (t1 - t0)
+        dyaw = math.remainder(b.yaw - a.yaw, math.tau)
+        pose = Pose2D(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw)
+        return pose, d0 + f * (d1 - d0)
+
+    @property
+    def _now(self) -> float:
+        """The latest sample time the manager knows (the clock of the map's forgetting)."""
+        return max(self._encoder_stamp, self._laser.stamp if self._laser is not None else -1.0)
+
+    def map_histogram(self) -> PolarHistogram:
+        """The vision histogram of the local map as seen from the vehicle now (section 3.5)."""
+        pod = self.map.sector_pod(self._grid_table, self.odometry.pose, self._now, self.travelled)
+        return PolarHistogram(self._grid_table.layout.centres, pod)
+
+    def map_grid(self) -> VisionHistogram:
+        """The local map in the vision grid's geometry now, and its histogram (for figures)."""
+        grid = self.map.base_grid(
+            self._grid_geometry, self.odometry.pose, self._now, self.travelled
+        )
+        return grid_histogram(grid, self._grid_table)
 
     # --- the cycle -----------------------------------------------------------------------
 
@@ -320,38 +424,127 @@ class NavigationManager:
         base = replace(base, laser=self._laser.histogram)
         if target is not None:
             return self._follow(base, target)
-        laser = self._laser.histogram
-        vision = (
-            self._vision.histogram
-            if self._vision is not None and camera_age <= p.camera_stale
-            else None
-        )
-        fused = laser if vision is None else fuse_histograms(laser, vision)
+        return self._autonomous(base, self._laser, now, camera_age)
+
+    def _autonomous(
+        self, base: CycleResult, scan: _StampedScan, now: float, camera_age: float
+    ) -> CycleResult:
+        """The fused cycle (autonomous mode), with fresh laser and encoders."""
+        p = self.params
+        laser = scan.histogram
+        analysis = scan.analysis
+        fresh = self._vision is not None and camera_age <= p.camera_stale
+        vision: PolarHistogram | None = None
+        notes: list[str] = []
+        fused = laser
+        if not self._histograms_only:
+            # the map holds every camera grid so far and the laser's returns: its histogram
+            # counts what has left the sensors' view too (reported as the cycle's vision
+            # histogram once a camera grid is in it)
+            remembered = self.map_histogram()
+            vision = remembered if self._grids else None
+            laser, lifted = self._unknown_lifted(analysis)
+            fused = fuse_histograms(laser, remembered)
+            if lifted:
+                notes.append(f"laser: {lifted} unknown sectors known from the map")
+        elif fresh and self._vision is not None:
+            vision = self._vision.histogram
+            fused = fuse_histograms(laser, vision)
+        if analysis.unknown.any():
+            notes.append(
+                f"laser: {int(np.count_nonzero(analysis.unknown))} sectors without a valid "
+                f"reading, blocked at {self.config.laser_validity.unknown_distance:g} m"
+            )
+        # the IGVC rule: never set off back along the course (recovery's direction of travel)
+        fused = self.recovery.penalised(fused, self.odometry.pose.yaw)
         plan = self.planner.plan(fused)
         command = plan.command
-        note = ""
-        if vision is None and self.expect_cameras:
-            note = f"camera stale ({camera_age:.2f} s): laser only, speed capped"
+        if not fresh and self.expect_cameras:
+            notes.append(f"camera stale ({camera_age:.2f} s): no new camera evidence, speed capped")
             if command.speed > p.degraded_speed:
                 # Keep the arc: scale both, as the wheels' saturation does.
                 scale = p.degraded_speed / command.speed
                 command = SteeringCommand(command.speed * scale, command.turn_rate * scale)
-        command, guarded = self._guarded(command, None)
+        obstacles, ground = self.guard_points(), self.ground_points()
+        command, caps = self._capped(command, analysis, obstacles)
+        command, guarded = self._sweep(command, obstacles, ground)
+        step = self._recover(now, fused, obstacles, command)
+        if step.command is not None:  # recovery drives: its commands are capped and guarded
+            command, caps = self._capped(step.command, analysis, obstacles)
+            command, guarded = self._sweep(command, obstacles, ground)
+        notes.extend(caps)
+        if step.phase != RecoveryPhase.NAVIGATE:
+            notes.append(step.note)
         if guarded:
-            note = (note + "; " if note else "") + GUARD_NOTE
-        return replace(base, command=command, vision=vision, plan=plan, note=note, guarded=guarded)
+            notes.append(GUARD_NOTE)
+        return replace(
+            base,
+            command=command,
+            vision=vision,
+            plan=plan,
+            note="; ".join(notes),
+            guarded=guarded,
+            recovery=step.phase,
+        )
+
+    def _capped(
+        self, command: SteeringCommand, analysis: LaserHistogram, obstacles: FloatArray
+    ) -> tuple[SteeringCommand, tuple[str, ...]]:
+        """``command`` under the caps that need no history (scan validity, side clearance).
+
+        The side clearance is taken against every remembered obstacle, not the scan's
+        returns alone (docs/navigation.md, "Side clearance").
+        """
+        return capped(command, history_free_caps(analysis, command, obstacles, self.config))
+
+    def _unknown_lifted(self, analysis: LaserHistogram) -> tuple[PolarHistogram, int]:
+        """The laser histogram with its unknown sectors unblocked where the map knows them.
+
+        A sector without a valid reading is blocked at ``laser_validity.unknown_distance``
+        unless the cameras have seen at least half of its ground within the look-ahead
+        (the map's seen fraction): then the map's histogram, fused with it, speaks for the
+        sector (what the cameras saw, and the laser's remembered returns).
+        """
+        if not analysis.unknown.any():
+            return analysis.histogram, 0
+        seen = self.map_grid().seen_fraction
+        known = analysis.unknown & (seen >= 0.5)
+        if not known.any():
+            return analysis.histogram, 0
+        values = np.where(known, analysis.returns.values, analysis.histogram.values)
+        return PolarHistogram(analysis.histogram.centres, values), int(np.count_nonzero(known))
+
+    def _recover(
+        self, now: float, fused: PolarHistogram, obstacles: FloatArray, planned: SteeringCommand
+    ) -> RecoveryStep:
+        """The recovery's step this cycle; trap mouths it names go into the map as marks."""
+        before = self.recovery.phase
+        step = self.recovery.update(now, self.odometry.pose, fused, obstacles, planned)
+        for mouth in step.mouths:
+            self.map.mark_segment(mouth.start, mouth.end, self.travelled)
+            log.info("t=%.3f s: trap mouth marked blocked: %s -> %s", now, mouth.start, mouth.end)
+        if step.phase != before:
+            self.recovery_changes.append((now, before, step.phase, step.note))
+            log.info("t=%.3f s: recovery %s -> %s (%s)", now, before, step.phase, step.note)
+        return step
+
+    def _sweep(
+        self, command: SteeringCommand, obstacles: FloatArray, ground: FloatArray | None
+    ) -> tuple[SteeringCommand, bool]:
+        return guarded_command(
+            command,
+            obstacles,
+            self.config.vehicle,
+            self.params.guard,
+            self.config.steering.max_turn_rate,
+            ground,
+        )
 
     def _guarded(
         self, command: SteeringCommand, target: TargetEstimate | None
     ) -> tuple[SteeringCommand, bool]:
         """The footprint guard on ``command`` (the followed target's points left out)."""
-        return guarded_command(
-            command,
-            self.guard_points(target),
-            self.config.vehicle,
-            self.params.guard,
-            self.config.steering.max_turn_rate,
-        )
+        return self._sweep(command, self.guard_points(target), None)
 
     def _target_report(self, now: float) -> TargetReport:
         estimate = self.tracker.estimate(now)

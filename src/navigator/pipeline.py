@@ -4,6 +4,11 @@
 * :class:`VisionFrontEnd`: camera frames -> evidence grid -> vision VFH (the vision half).
 * :class:`FusedPipeline`: both, fused per sector (max) and planned.
 
+Both decisions then apply every speed cap that needs no history
+(:func:`navigator.planning.caps.history_free_caps`): the laser's validity and field of
+view, and the side clearance among the scan's own returns. The decision's command and
+reason are the capped ones; ``result`` keeps the planner's own.
+
 The Navigation Manager runs the same pieces with timing and staleness rules around them.
 """
 
@@ -23,18 +28,55 @@ from navigator.fusion.grid_vfh import (
     grid_sector_table,
     sector_seen_fraction,
 )
-from navigator.fusion.vfh import LaserHistogrammer, fuse_histograms, sector_layout
+from navigator.fusion.vfh import LaserHistogram, LaserHistogrammer, fuse_histograms, sector_layout
+from navigator.jit import compiled
 from navigator.perception.vision import VisionPipeline, VisionResult
-from navigator.planning import PlanResult, make_planner
-from navigator.types import BoolArray, CameraFrame, FloatArray, LaserScan, PolarHistogram
+from navigator.planning import PlanResult, clearance, make_planner
+from navigator.planning.caps import SpeedCap, capped, history_free_caps
+from navigator.types import (
+    BoolArray,
+    CameraFrame,
+    FloatArray,
+    LaserScan,
+    PolarHistogram,
+    SteeringCommand,
+)
+
+
+@compiled
+def _base_returns(
+    ranges: FloatArray, directions: FloatArray, range_min: float, x: float, y: float
+) -> FloatArray:
+    """(n, 2) ``(x, y) + r (cos, sin)`` of the beams with a return (finite, >= range_min)."""
+    points = np.empty((ranges.size, 2))
+    count = 0
+    for i in range(ranges.size):
+        r = ranges[i]
+        if range_min <= r < np.inf:  # False for NaN and inf
+            points[count, 0] = x + r * directions[i, 0]
+            points[count, 1] = y + r * directions[i, 1]
+            count += 1
+    return points[:count]
+
+
+def _joined(plan_reason: str, caps: tuple[SpeedCap, ...]) -> str:
+    return "; ".join((plan_reason, *(cap.reason for cap in caps)))
 
 
 @dataclass(frozen=True, slots=True)
 class LaserDecision:
-    """The laser histogram of one scan and the planner's result on it."""
+    """One scan's laser histogram, the planner's result on it, and the capped command."""
 
-    laser: PolarHistogram
-    result: PlanResult
+    laser: PolarHistogram  # what the planner was given (unknown sectors blocked)
+    result: PlanResult  # the planner's own command and reason
+    analysis: LaserHistogram
+    command: SteeringCommand  # the command to send: ``result.command`` under ``caps``
+    caps: tuple[SpeedCap, ...]
+
+    @property
+    def reason(self) -> str:
+        """The planner's reason, then every cap applied."""
+        return _joined(self.result.reason, self.caps)
 
 
 class ScanPipeline:
@@ -42,13 +84,44 @@ class ScanPipeline:
 
     def __init__(self, config: NavigatorConfig, planner: str = "alleyway") -> None:
         self.config = config
-        self.histogrammer = LaserHistogrammer(config.vfh, config.laser)
+        self.histogrammer = LaserHistogrammer(config.vfh, config.laser, config.laser_validity)
         self.planner = make_planner(planner, config)
+        clearance.load_kernels()
+        self._beams: dict[tuple[int, float, float], FloatArray] = {}  # memo: base directions
+        _base_returns(np.ones(1), np.ones((1, 2)), 0.0, 0.0, 0.0)  # compile now, not mid-run
+
+    def returns(self, scan: LaserScan) -> FloatArray:
+        """The scan's returns (n, 2) in ``base_link``: the side clearance's obstacles.
+
+        :func:`~navigator.perception.segmentation.scan_points` of the valid beams, in one
+        compiled pass with the beams' directions kept per scan geometry (this is per cycle).
+        """
+        key = (scan.ranges.size, scan.angle_min, scan.angle_increment)
+        directions = self._beams.get(key)
+        if directions is None:
+            angles = scan.angles() + self.config.laser.yaw
+            directions = np.column_stack((np.cos(angles), np.sin(angles)))
+            self._beams[key] = directions
+        mount = self.config.laser
+        return _base_returns(scan.ranges, directions, scan.range_min, mount.x, mount.y)
+
+    def capped(
+        self, scan: LaserScan, laser: LaserHistogram, result: PlanResult
+    ) -> tuple[SteeringCommand, tuple[SpeedCap, ...]]:
+        """``result``'s command under every cap that needs no history (module docstring)."""
+        caps = history_free_caps(laser, result.command, self.returns(scan), self.config)
+        command, _ = capped(result.command, caps)
+        return command, caps
 
     def decide(self, scan: LaserScan) -> LaserDecision:
-        """Scan -> laser VFH (section 3.5) -> passability and alleyway planner (section 4)."""
-        laser = self.histogrammer.histogram(scan)
-        return LaserDecision(laser, self.planner.plan(laser))
+        """Scan -> laser VFH (section 3.5) -> passability and alleyway planner (section 4).
+
+        Then the caps (module docstring).
+        """
+        laser = self.histogrammer.analyse(scan)
+        result = self.planner.plan(laser.histogram)
+        command, caps = self.capped(scan, laser, result)
+        return LaserDecision(laser.histogram, result, laser, command, caps)
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,11 +166,19 @@ class VisionFrontEnd:
 
 @dataclass(frozen=True, slots=True)
 class FusedDecision:
-    """One fused cycle: both histograms, what vision saw, and the planner's result."""
+    """One fused cycle: both histograms, what vision saw, the planner's result, the caps."""
 
     laser: PolarHistogram
     vision: VisionOutput | None  # None: no frames given
-    result: PlanResult
+    result: PlanResult  # the planner's own command and reason
+    analysis: LaserHistogram
+    command: SteeringCommand  # the command to send: ``result.command`` under ``caps``
+    caps: tuple[SpeedCap, ...]
+
+    @property
+    def reason(self) -> str:
+        """The planner's reason, then every cap applied."""
+        return _joined(self.result.reason, self.caps)
 
 
 class FusedPipeline:
@@ -112,10 +193,16 @@ class FusedPipeline:
     def decide(
         self, scan: LaserScan, frames: Sequence[CameraFrame], keep_masks: bool = False
     ) -> FusedDecision:
-        """One cycle. A camera that gave no usable evidence adds nothing (and is reported)."""
-        laser = self.laser.histogrammer.histogram(scan)
+        """One cycle. A camera that gave no usable evidence adds nothing (and is reported).
+
+        The side clearance counts the scan's returns only, as the issue asks of ``decide``:
+        the cameras' evidence reaches the planner through the histogram.
+        """
+        laser = self.laser.histogrammer.analyse(scan)
         vision = self.vision.process(frames, keep_masks) if frames else None
-        fused = laser
+        fused = laser.histogram
         if vision is not None and vision.result.usable:
-            fused = fuse_histograms(laser, vision.histogram.histogram)
-        return FusedDecision(laser, vision, self.laser.planner.plan(fused))
+            fused = fuse_histograms(laser.histogram, vision.histogram.histogram)
+        result = self.laser.planner.plan(fused)
+        command, caps = self.laser.capped(scan, laser, result)
+        return FusedDecision(laser.histogram, vision, result, laser, command, caps)

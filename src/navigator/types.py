@@ -29,10 +29,15 @@ def _frozen_array(values: npt.ArrayLike, dtype: type = np.float64) -> FloatArray
 class LaserScan:
     """One sweep of a planar laser rangefinder, in its own frame (REP-103).
 
-    Beam i points at ``angle_min + i * angle_increment``. ``ranges`` holds metres, with
-    ``inf`` meaning "no return" (nothing within ``range_max``). Loaders convert every
-    other no-return convention (``null``, NaN, values >= range_max, a sensor's magic
-    constant) to ``inf`` at the edge, so the core only ever sees finite ranges or ``inf``.
+    Beam i points at ``angle_min + i * angle_increment``. ``ranges`` holds metres, as ROS
+    REP-117 says: a finite value is a return; ``+inf`` is "no return" (nothing within
+    ``range_max``: free to ``range_max``); NaN is "no valid reading" (an error code,
+    dazzle, a value below ``range_min``: the beam says nothing, free or not). Loaders map
+    every file's or sensor's conventions onto these three at the edge (values >= range_max
+    and magic no-return constants to ``inf``; NaN, JSON ``null``, 0, values below
+    ``range_min``, error codes and REP-117's ``-inf``, "too close", to NaN), so the core
+    never sees a negative range. A finite value below ``range_min`` is still allowed here
+    and counts as no valid reading wherever ranges are used.
     """
 
     angle_min: float
@@ -57,10 +62,13 @@ class LaserScan:
         if not 0.0 <= self.range_min < self.range_max:
             msg = f"need 0 <= range_min < range_max, got {self.range_min}, {self.range_max}"
             raise ValueError(msg)
-        bad = np.flatnonzero(np.isnan(ranges) | (ranges < 0.0))
+        bad = np.flatnonzero(ranges < 0.0)  # NaN compares False: allowed (no valid reading)
         if bad.size:
             i = int(bad[0])
-            msg = f"ranges[{i}] = {ranges[i]}: ranges must be >= 0 or inf (no return)"
+            msg = (
+                f"ranges[{i}] = {ranges[i]}: ranges must be >= 0, inf (no return) "
+                "or NaN (no valid reading)"
+            )
             raise ValueError(msg)
         object.__setattr__(self, "ranges", ranges)
 

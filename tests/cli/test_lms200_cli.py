@@ -46,7 +46,7 @@ def test_scan_json_lines(emulator: Lms200Emulator, capsys: pytest.CaptureFixture
         assert scan.angle_increment == math.pi / 360
         assert scan.ranges[180] == float(np.float32(1.25))
         assert np.isinf(scan.ranges[:10]).all()
-    assert json.loads(lines[0])["ranges"][:10] == [None] * 10  # no return: null
+    assert json.loads(lines[0])["ranges"][:10] == [8.0] * 10  # no return: range_max
     assert scans[0].stamp < scans[1].stamp < scans[2].stamp
     assert f"lms200: {emulator.port} at 38400 baud: 3 scans" in err
     switch = [(0x20, 0x40), (0x31, None)]  # to 38400 baud, then status at 38400

@@ -79,6 +79,35 @@ def test_decide_boxed_in_says_no_free_alley(
     assert "no free alley" in decision["reason"]
 
 
+def test_decide_an_all_null_scan_stops_and_names_the_cap(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "scan.json"
+    path.write_text(
+        json.dumps(
+            {
+                "angle_min": -math.pi / 2,
+                "angle_increment": math.pi / 360,
+                "range_min": 0.0,
+                "range_max": 8.0,
+                "ranges": [None] * 361,  # null: no valid reading (REP-117 exports' NaN)
+            }
+        )
+    )
+    code, out, err = run(capsys, "decide", "--scan", str(path), "--json")
+    assert code == 0, err
+    decision = json.loads(out)
+    assert (decision["speed_mps"], decision["turn_rate_radps"]) == (0.0, 0.0)
+    assert decision["planned"]["speed_mps"] > 0.0  # the planner alone would have driven
+    assert decision["caps"] == [{"limit_mps": 0.0, "reason": "laser: all beams invalid: stop"}]
+    assert decision["reason"].endswith("; laser: all beams invalid: stop")
+    assert decision["laser"]["valid_fraction"] == 0.0
+    assert decision["laser"]["unknown_sectors"] == 91
+    code, out, _ = run(capsys, "decide", "--scan", str(path))
+    assert "STOP (speed 0)" in out
+    assert "laser: all beams invalid: stop" in out
+
+
 def scan_json(**fields: object) -> str:
     scan: dict[str, object] = {
         "angle_min": 0,
@@ -96,7 +125,6 @@ def scan_json(**fields: object) -> str:
     [
         (scan_json(ranges=[1, -2]), r"ranges\[1\]"),
         (scan_json(ranges=[1, "x"]), r"ranges\[1\]"),
-        (scan_json(ranges=[1, -math.inf]), r"ranges\[1\]"),
         (scan_json(angle_increment=-0.1), "non-monotone"),
         (scan_json(angle_max=1.0), "do not match the count"),
         (scan_json(ranges=None, rangez=[1, 2]), "rangez"),

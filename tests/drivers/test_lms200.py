@@ -284,7 +284,9 @@ def test_false_stx_inside_an_intact_telegram_is_data() -> None:
     parser = TelegramParser()
     (found,) = parser.feed(telegram)
     scan = scan_from_measurements(found.data, 0.0)
-    assert scan.ranges[100] == pytest.approx(0.002)  # flag bit 15 ignored
+    # 0x8002: 2 mm with flag bit 15 ignored, below range_min (0.01 m): no valid reading
+    assert math.isnan(scan.ranges[100])
+    assert scan.ranges[101:103] == pytest.approx([0.016, 0.176])  # the false LEN and code
     assert parser.bad_crc == 0
 
 
@@ -390,6 +392,7 @@ def test_parser_never_raises_and_accounts_for_every_byte(
 def test_scan_from_measurements_mm() -> None:
     codes = np.full(361, 1500, dtype=np.uint16)
     codes[0], codes[1], codes[180], codes[359], codes[360] = 0, 8182, 1234, 8183, 8191
+    codes[3:10] = range(8184, 8191)  # the datasheet's error values, with 8191 above
     data = measurements_data(codes, UNIT_MM, flags=0b101)  # flags must be ignored
     scan = scan_from_measurements(data, stamp=12.5)
     assert scan.stamp == 12.5
@@ -399,20 +402,27 @@ def test_scan_from_measurements_mm() -> None:
     assert scan.angle_max == pytest.approx(math.pi / 2)
     assert scan.angles()[180] == pytest.approx(0.0)  # value 180 is straight ahead
     assert (scan.range_min, scan.range_max) == (RANGE_MIN_M, 8.0)
-    assert scan.ranges[0] == 0.0
+    assert math.isnan(scan.ranges[0])  # 0 mm, below range_min: no valid reading
     assert scan.ranges[1] == float(np.float32(8.182))
     assert scan.ranges[180] == float(np.float32(1.234))
-    assert math.isinf(scan.ranges[359])
-    assert math.isinf(scan.ranges[360])
+    assert math.isinf(scan.ranges[359])  # 8183: no return (free), as the spec says
+    assert scan.ranges[359] > 0.0
+    assert np.isnan(scan.ranges[3:10]).all()  # 8184..8190: errors (dazzle, ...): invalid
+    assert math.isnan(scan.ranges[360])  # 8191 too
     assert scan.ranges[2] == float(np.float32(1.5))
+    assert scan.ranges[10] == float(np.float32(1.5))
 
 
 def test_scan_from_measurements_cm() -> None:
     codes = np.full(361, 812, dtype=np.uint16)
     codes[5] = NO_RETURN_CODE
+    codes[6], codes[7], codes[8] = 8187, 1, 0  # an error value; 1 cm = range_min; 0
     scan = scan_from_measurements(measurements_data(codes, UNIT_CM), stamp=0.0)
     assert scan.ranges[0] == float(np.float32(8.12))
     assert math.isinf(scan.ranges[5])
+    assert math.isnan(scan.ranges[6])
+    assert scan.ranges[7] == float(np.float32(0.01))  # at range_min: a return
+    assert math.isnan(scan.ranges[8])
     assert scan.range_max == 80.0
 
 
@@ -445,7 +455,13 @@ def test_scan_matches_the_simulator_rounding() -> None:
     scan = scan_from_measurements(measurements_data(codes), 0.0)
     simulated = (np.round(metres * 1000.0) / 1000.0).astype(np.float32).astype(np.float64)
     np.testing.assert_array_equal(scan.ranges, simulated)
-    assert codes_from_ranges([math.inf, 9.0, 8.1831, -0.0])[:4].tolist() == [8183, 8183, 8183, 0]
+    assert codes_from_ranges([math.inf, 9.0, 8.1831, -0.0, math.nan]).tolist() == [
+        8183,
+        8183,
+        8183,
+        0,
+        8191,  # NaN: an error value, as the scanner sends for a beam without a valid reading
+    ]
 
 
 @pytest.mark.parametrize(

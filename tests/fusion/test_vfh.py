@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from navigator.config import LaserMount, VfhParams
+from navigator.config import LaserMount, LaserValidityParams, VfhParams
 from navigator.fusion.vfh import (
     LaserHistogrammer,
     closest_range_per_sector,
@@ -116,12 +116,61 @@ def test_mount_yaw_rotates_beams_into_sectors() -> None:
     assert pod[45] == 0.0
 
 
-def test_sectors_no_beam_reaches_are_empty_not_free_of_error() -> None:
-    # a 90-deg scanner leaves the outer sectors unseen: POD 0 there, no exception
+def test_sectors_no_beam_reaches_are_unknown_and_blocked() -> None:
+    # a 90-deg scanner leaves the outer sectors unseen: unknown, an obstacle at the
+    # unknown distance (2 m: POD 1 - 2/5 = 0.6), not free; no exception
     scan = LaserScan(-math.pi / 4, math.pi / 180, 0.0, 8.0, np.full(91, 1.0))
-    pod = LaserHistogrammer(VfhParams(), LaserMount()).histogram(scan).values
-    assert pod[0] == 0.0
+    laser = LaserHistogrammer(VfhParams(), LaserMount()).analyse(scan)
+    pod = laser.histogram.values
+    assert pod[0] == pytest.approx(0.6)
     assert pod[45] == pytest.approx(0.8)
+    # sector 22 covers -47..-45 deg: the first beam (-45 deg) lies on its edge, so sectors
+    # 22..68 hold beams and 0..21, 69..90 do not
+    assert np.flatnonzero(laser.unknown).tolist() == [*range(22), *range(69, 91)]
+    assert np.array_equal(laser.outside, laser.unknown)
+    assert laser.narrow
+    assert laser.returns.values[0] == 0.0  # the histogram of the returns alone
+    assert np.degrees(laser.field_of_view) == pytest.approx((-45.0, 45.0))
+
+
+def test_no_return_is_free_but_no_valid_reading_is_unknown() -> None:
+    ranges = np.full(LMS_BEAMS, np.inf)  # sector k holds beams 4k-2 .. 4k+2
+    ranges[178:183] = np.nan  # sector 45 (straight ahead): every beam invalid
+    ranges[100] = np.nan  # sector 25: one beam invalid, the others no return
+    ranges[60] = 3.0  # sector 15: a return beside NaN beams
+    ranges[58:60] = np.nan
+    laser = LaserHistogrammer(VfhParams(), LaserMount()).analyse(lms_scan(ranges))
+    pod = laser.histogram.values
+    assert np.flatnonzero(laser.unknown).tolist() == [45]
+    assert pod[45] == pytest.approx(1.0 - 2.0 / 5.0)  # unknown: blocked at 2 m
+    assert pod[25] == 0.0  # no return (inf) beside a NaN: free
+    assert pod[44] == 0.0  # beam 178 is NaN, the rest of sector 44 no return: free
+    assert pod[15] == pytest.approx(1.0 - 3.0 / 5.0)  # the return counts, NaN ignored
+    assert laser.closest[45] == math.inf
+    assert laser.returns.values[45] == 0.0
+    assert not laser.narrow
+    assert laser.valid_fraction == pytest.approx((LMS_BEAMS - 8) / LMS_BEAMS)
+
+
+def test_unknown_distance_sets_the_blocking_and_must_lie_within_the_look_ahead() -> None:
+    scan = lms_scan(np.full(LMS_BEAMS, np.nan))
+    near = LaserHistogrammer(
+        VfhParams(), LaserMount(), LaserValidityParams(unknown_distance=1.0)
+    ).analyse(scan)
+    assert near.histogram.values == pytest.approx(np.full(91, 0.8))
+    assert near.unknown.all()
+    assert near.valid_fraction == 0.0
+    with pytest.raises(ValueError, match=r"laser_validity.unknown_distance must be < vfh"):
+        LaserHistogrammer(VfhParams(), LaserMount(), LaserValidityParams(unknown_distance=5.0))
+
+
+def test_coarse_beams_leave_sectors_unknown_but_not_outside_the_view() -> None:
+    # 5-deg beams over -90..+90: 2-deg sectors between two beams see none
+    scan = LaserScan(-math.pi / 2, math.radians(5.0), 0.0, 8.0, np.full(37, np.inf))
+    laser = LaserHistogrammer(VfhParams(), LaserMount()).analyse(scan)
+    assert laser.unknown.any()
+    assert not laser.outside.any()
+    assert not laser.narrow
 
 
 def test_wrong_beam_count_for_table_is_an_error() -> None:
@@ -132,18 +181,33 @@ def test_wrong_beam_count_for_table_is_an_error() -> None:
 
 
 @settings(max_examples=50)
-@given(st.lists(st.floats(0.05, 10.0) | st.just(math.inf), min_size=LMS_BEAMS, max_size=LMS_BEAMS))
+@given(
+    st.lists(
+        st.floats(0.0, 10.0) | st.just(math.inf) | st.just(math.nan),
+        min_size=LMS_BEAMS,
+        max_size=LMS_BEAMS,
+    )
+)
 def test_histogram_matches_brute_force(ranges_list: list[float]) -> None:
     params = VfhParams(sector_width_deg=4.0)
     ranges = np.array(ranges_list)
-    scan = lms_scan(ranges)
-    pod = LaserHistogrammer(params, LaserMount()).histogram(scan).values
+    scan = LaserScan(LMS_MIN, LMS_STEP, 0.05, 8.0, ranges)  # below 0.05: invalid, as NaN
+    laser = LaserHistogrammer(params, LaserMount()).analyse(scan)
     layout = sector_layout(params)
     angles = scan.angles()
     for k, centre in enumerate(layout.centres):
-        inside = np.abs(angles - centre) <= layout.half_width + 1e-9
-        expected = max(0.0, 1.0 - ranges[inside].min() / params.look_ahead)
-        assert pod[k] == pytest.approx(expected, abs=1e-12)
+        beams = ranges[np.abs(angles - centre) <= layout.half_width + 1e-9]
+        returns = beams[np.isfinite(beams) & (beams >= 0.05)]
+        if returns.size:  # (a) the closest return
+            expected = max(0.0, 1.0 - returns.min() / params.look_ahead)
+        elif np.isposinf(beams).any():  # (b) free
+            expected = 0.0
+        else:  # (c) unknown: blocked at 2 m
+            expected = 1.0 - 2.0 / params.look_ahead
+        assert laser.histogram.values[k] == pytest.approx(expected, abs=1e-12)
+        assert laser.unknown[k] == (returns.size == 0 and not np.isposinf(beams).any())
+    valid = np.count_nonzero(ranges >= 0.05)  # NaN compares False
+    assert laser.valid_fraction == valid / LMS_BEAMS
 
 
 def test_fusion_is_per_sector_max() -> None:

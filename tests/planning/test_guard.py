@@ -121,3 +121,54 @@ def test_the_sweep_agrees_with_a_point_by_point_reference(
     points = points[clear]
     command = SteeringCommand(speed, turn_rate)
     assert first_contact(points, command, VEHICLE, PARAMS) == reference_contact(points, command)
+
+
+# --- ground marks (camera evidence remembered by the local map) -----------------------
+# The default vehicle: drive wheels at (0, +-0.40), caster at (-1.00, 0); body x in
+# [-1.00, 0.35], y in [-0.475, 0.475]. A mark is a 6 cm cell centre: it touches a contact
+# point within 3 cm, and the guard's 5 cm margin comes on top (8 cm in all).
+
+
+def test_a_pothole_ahead_of_a_drive_wheel_is_reached_when_the_wheel_gets_there() -> None:
+    # a mark on the left wheel's track, 1.0 m ahead of it: at 2 m/s the wheel's square
+    # (8 cm) reaches it after (1.0 - 0.08) / 2 = 0.46 s, i.e. at the 0.5 s step; the
+    # body's front (0.35 + 0.08) reaches it first: (1.0 - 0.43) / 2 = 0.285 -> 0.3 s
+    mark = np.array([[1.0, 0.40]])
+    t = first_contact(np.empty((0, 2)), SteeringCommand(2.0, 0.0), VEHICLE, PARAMS, mark)
+    assert t == pytest.approx(0.3)
+
+
+def test_a_mark_under_the_body_is_no_obstacle_to_it_but_still_to_a_wheel() -> None:
+    # a line under the body, 0.2 m left of centre, from the axle to 0.3 m ahead: the body
+    # stands over it and may drive on (no wheel runs over y = 0.2)
+    line = np.column_stack((np.linspace(0.0, 0.3, 6), np.full(6, 0.2)))
+    assert first_contact(np.empty((0, 2)), SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, line) == (
+        math.inf
+    )
+    # a mark under the body just ahead of the left wheel (0.2 m on): the wheel must not
+    # roll onto it; (0.2 - 0.08) m at 1 m/s is 0.12 s, the 0.2 s step
+    ahead_of_wheel = np.array([[0.2, 0.40]])
+    t = first_contact(np.empty((0, 2)), SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, ahead_of_wheel)
+    assert t == pytest.approx(0.2)
+
+
+def test_a_wheel_already_on_a_mark_can_still_drive_off_it() -> None:
+    # the wheel stands on the mark (within half a cell): checking it would freeze the
+    # vehicle; driving straight on takes the wheel off it
+    on = np.array([[0.01, 0.41]])
+    assert first_contact(np.empty((0, 2)), SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, on) == (
+        math.inf
+    )
+
+
+def test_a_low_box_ahead_seen_only_by_the_cameras_makes_the_guard_steer_or_stop() -> None:
+    # a 30 cm box 1 m ahead of the front, across the path: laser points none, marks many
+    box = np.array(
+        [[x, y] for x in np.arange(1.35, 1.66, 0.06) for y in np.arange(-0.2, 0.21, 0.06)]
+    )
+    command = SteeringCommand(2.0, 0.0)
+    safe, changed = guarded_command(command, np.empty((0, 2)), VEHICLE, PARAMS, 1.5, box)
+    assert changed
+    assert first_contact(np.empty((0, 2)), safe, VEHICLE, PARAMS, box) == math.inf
+    # and without the marks the guard would have let it through: the marks are what it saw
+    assert guarded_command(command, np.empty((0, 2)), VEHICLE, PARAMS, 1.5) == (command, False)

@@ -21,7 +21,7 @@ from navigator.config import NavigatorConfig
 from navigator.manager import CycleResult, RunState, Transition
 from navigator.record import mcap_log
 from navigator.record.mcap_log import LogWriteError, McapRecorder, image_topic
-from navigator.record.mcap_read import McapLog, run_info
+from navigator.record.mcap_read import McapLog, iter_scans, run_info
 from navigator.record.recorder import VisionSample
 from navigator.types import (
     CameraFrame,
@@ -33,6 +33,7 @@ from navigator.types import (
 )
 
 from .conftest import IMAGES_EVERY, RecordedRun
+from .test_recorder import a_sample
 
 NS = 1_000_000_000
 
@@ -76,6 +77,8 @@ def test_the_run_was_logged_whole(recorded_run: RecordedRun) -> None:
     assert counts["/navigator/decision"] == counts["/cmd_vel"] == counts["/odom"]
     assert counts["/navigator/decision"] == len(capture.of("cycle"))
     assert counts["/vision/histogram"] == len(capture.of("vision")) > 20
+    grids = [s for _, s in capture.of("vision") if s.grid is not None]
+    assert counts["/vision/grid"] == len(grids) > 20  # every grid the manager was given
     assert counts["/sim/ground_truth"] == len(capture.of("truth"))
     assert counts["/navigator/state"] == 1  # idle -> running, seen at the first cycle
     sets = len(capture.of("vision"))
@@ -312,6 +315,22 @@ def test_synthetic_events_hand_checked(tmp_path: Path) -> None:
     assert math.isinf(decision.camera_age)
 
 
+def test_no_valid_reading_round_trips_through_the_log_as_nan(tmp_path: Path) -> None:
+    path = tmp_path / "nan.mcap"
+    ranges = np.full(361, 3.0)
+    ranges[:50] = np.nan  # no valid reading (dazzle, error codes)
+    ranges[50:60] = np.inf  # no return
+    scan = LaserScan(-math.pi / 2, math.pi / 360, 0.0, 8.0, ranges, 0.5)
+    recorder = McapRecorder(path, NavigatorConfig(), expect_cameras=False)
+    recorder.on_scan(0.5, scan)
+    recorder.close()
+    assert recorder.stats.inexact_scans == 0  # NaN is NaN in float32: exact
+    (logged,) = iter_scans(path, mcap_log.SCAN_TOPIC)
+    np.testing.assert_array_equal(logged.ranges, scan.ranges)  # NaN where NaN, inf where inf
+    assert np.isnan(logged.ranges[:50]).all()
+    assert np.isposinf(logged.ranges[50:60]).all()
+
+
 def test_images_every_zero_logs_no_images(tmp_path: Path) -> None:
     path = tmp_path / "no-images.mcap"
     recorder = McapRecorder(path, NavigatorConfig(), images_every=0)
@@ -407,3 +426,76 @@ def test_writer_stats_metadata_layout() -> None:
     stats = mcap_log.RecorderStats()
     stats.messages["/scan"] = 2
     assert stats.as_metadata()["messages"] == '{"/scan": 2}'
+
+
+# --- evidence grids ----------------------------------------------------------------------------
+
+
+def grid_arrays(message: Any) -> tuple[Any, Any, Any]:
+    """(evidence, coverage, seen) of a decoded grid message, shaped (rows, cols)."""
+    shape = (message.rows, message.cols)
+    return (
+        np.asarray(message.evidence, np.float32).reshape(shape),
+        np.asarray(message.coverage, np.float32).reshape(shape),
+        np.asarray(message.seen, np.bool_).reshape(shape),
+    )
+
+
+def test_grids_round_trip_bit_for_bit(
+    recorded_run: RecordedRun, both_readers: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    samples = recorded_run.capture.of("vision")
+    with_grid = [(now, s.grid) for now, s in samples if s.grid is not None]
+    for by_reader in both_readers:
+        logged = by_reader["/vision/grid"]
+        assert len(logged) == len(with_grid)
+        histogram_times = {t for t, _ in by_reader["/vision/histogram"]}
+        for (now, grid), (log_time, message) in zip(with_grid, logged, strict=True):
+            assert log_time == round(now * NS)
+            assert log_time in histogram_times  # at its histogram's log time
+            assert message.header.frame_id == "base_link"
+            assert stamp_of(message.header) == pytest.approx(grid.stamp, abs=1e-9)
+            assert message.stamp == grid.stamp
+            geometry = grid.geometry
+            assert (message.rows, message.cols) == (geometry.rows, geometry.cols) == (90, 168)
+            assert (message.cell_size, message.x_max, message.y_max) == (
+                geometry.cell_size,
+                geometry.x_max,
+                geometry.y_max,
+            )
+            evidence, coverage, seen = grid_arrays(message)
+            # bit for bit: the float32 words themselves (array_equal alone would let
+            # -0.0 pass for 0.0)
+            assert np.array_equal(evidence.view(np.uint32), grid.evidence.view(np.uint32))
+            assert np.array_equal(coverage.view(np.uint32), grid.coverage.view(np.uint32))
+            assert np.array_equal(seen, grid.seen)
+    assert any(g.evidence.any() for _, g in with_grid)  # the lines and barrels were seen
+    assert any(g.seen.any() and not g.seen.all() for _, g in with_grid)
+
+
+def test_a_grid_is_logged_just_before_its_histogram(tmp_path: Path) -> None:
+    path = tmp_path / "grid.mcap"
+    recorder = McapRecorder(path, NavigatorConfig(), images_every=0)
+    recorder.on_vision(0.625, a_sample(0.5))
+    recorder.on_vision(0.75, a_sample(0.7, usable=False))  # no camera: no grid either
+    recorder.close()
+    with McapLog(path) as log_file:
+        found = [(raw.topic, raw.log_time, log_file.decode(raw)) for raw in log_file.messages()]
+    assert [(topic, t) for topic, t, _ in found] == [
+        ("/vision/grid", 625_000_000),
+        ("/vision/histogram", 625_000_000),
+        ("/vision/histogram", 750_000_000),
+    ]
+    message = found[0][2]
+    assert (message.header.stamp.sec, message.header.stamp.nanosec) == (0, 500_000_000)
+    assert message.stamp == 0.5
+    assert (message.rows, message.cols, message.cell_size) == (3, 4, 0.25)
+    assert (message.x_max, message.y_max) == (1.5, 0.5)
+    # row after row: cell (r, c) is element 4 r + c (a_grid's values)
+    words = np.asarray(message.evidence, np.float32).view(np.uint32)
+    assert words[1] == 0x3EAAAAAB  # 1/3 rounded to float32
+    assert words[11] == 0x00000001  # the smallest subnormal
+    assert words[4] == 0x3F800000  # 1.0
+    assert np.count_nonzero(words) == 3
+    assert list(message.seen) == [False, True, False, True] + [True, True, False, True] * 2
+    assert found[2][2].valid is False

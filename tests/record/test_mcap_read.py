@@ -23,18 +23,23 @@ from rosbags.typesys import Stores, get_typestore
 
 from navigator.config import NavigatorConfig
 from navigator.manager import ManagerParams
+from navigator.record import mcap_log, messages
 from navigator.record.mcap_read import (
     LogError,
     McapLog,
+    VisionEvent,
     dataclass_from_json,
     iter_scans,
+    run_events,
     run_info,
     scan_from_message,
 )
 
 from .conftest import RecordedRun
+from .test_recorder import HISTOGRAM, a_grid
 
 HUMBLE = get_typestore(Stores.ROS2_HUMBLE)
+NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -274,8 +279,8 @@ def test_scans_of_another_robot_from_an_mcap_file(tmp_path: Path) -> None:
     first = scans[0]
     assert first.ranges.size == 1081
     assert first.stamp == pytest.approx(1_700_000_000.0)
-    assert math.isinf(first.ranges[10])  # NaN: no usable return
-    assert math.isinf(first.ranges[20])  # -inf: too close, not a range
+    assert math.isnan(first.ranges[10])  # NaN: no valid reading (REP-117), not free
+    assert math.isnan(first.ranges[20])  # -inf: too close, no valid range either
     assert first.ranges[540] == pytest.approx(1.2)
     assert first.angle_min == pytest.approx(-3 * math.pi / 4)
 
@@ -402,3 +407,69 @@ def test_scan_edge_turns_decreasing_angles_round() -> None:
     assert scan.angle_increment == pytest.approx(0.1)
     assert scan.ranges.tolist() == [math.inf, 2.0, 1.0]  # 50 m >= range_max: no return
     assert scan.stamp == 3.25
+
+
+def test_scan_edge_keeps_no_return_and_no_valid_reading_apart() -> None:
+    # REP-117: +inf no return; NaN invalid; -inf too close; below range_min invalid too
+    values = [np.inf, np.nan, -np.inf, -1.0, 0.01, 0.05, 30.0, 2.0]
+    message = SimpleNamespace(
+        ranges=np.array(values, dtype=np.float32),
+        angle_min=0.0,
+        angle_increment=0.1,
+        range_min=0.05,
+        range_max=30.0,
+        header=SimpleNamespace(stamp=SimpleNamespace(sec=0, nanosec=0)),
+    )
+    ranges = scan_from_message(message).ranges
+    assert np.isposinf(ranges[[0, 6]]).all()  # inf, and 30 m >= range_max
+    assert np.isnan(ranges[[1, 2, 3, 4]]).all()
+    assert ranges[5] == pytest.approx(0.05)  # at range_min: a return
+    assert ranges[7] == 2.0
+
+
+def test_a_grid_joins_the_histogram_logged_at_its_time_only(tmp_path: Path) -> None:
+    """Written by mcap's own writer: a grid, then its histogram; a grid whose histogram
+    was lost (as with the rest of a corrupt chunk) must not join the next one."""
+    path = tmp_path / "grids.mcap"
+    histogram_encoder = messages.encoder(messages.POLAR_HISTOGRAM)
+    grid_encoder = messages.encoder(messages.EVIDENCE_GRID)
+
+    def histogram(stamp: float) -> bytes:
+        head = mcap_log.header(stamp, "base_link")
+        return histogram_encoder.encode(
+            (*head, stamp, True, 0.1, HISTOGRAM.centres, HISTOGRAM.values)
+        )
+
+    with path.open("wb") as stream:
+        writer = PlainMcapWriter(stream)
+        writer.start(profile="ros2")
+        channels = {}
+        for topic, name in (
+            (mcap_log.GRID_TOPIC, messages.EVIDENCE_GRID),
+            (mcap_log.VISION_TOPIC, messages.POLAR_HISTOGRAM),
+        ):
+            schema = writer.register_schema(name, "ros2msg", messages.schema_text(name).encode())
+            channels[topic] = writer.register_channel(topic, "cdr", schema)
+        written = [
+            (mcap_log.GRID_TOPIC, 1, grid_encoder.encode(mcap_log.grid_values(a_grid(0.9)))),
+            (mcap_log.VISION_TOPIC, 1, histogram(0.9)),  # joined
+            (mcap_log.GRID_TOPIC, 2, grid_encoder.encode(mcap_log.grid_values(a_grid(1.9)))),
+            (mcap_log.VISION_TOPIC, 3, histogram(2.9)),  # its grid's histogram is lost
+            (mcap_log.VISION_TOPIC, 4, histogram(3.9)),
+        ]
+        for i, (topic, seconds, data) in enumerate(written):
+            writer.add_message(channels[topic], seconds * NS, data, seconds * NS, i)
+        writer.finish()  # type: ignore[no-untyped-call]
+    with McapLog(path) as log_file:
+        events = list(run_events(log_file))
+    visions = [e for e in events if isinstance(e, VisionEvent)]
+    assert len(visions) == len(events)  # a grid is no event of its own
+    assert [(e.now, e.stamp) for e in visions] == [(1.0, 0.9), (3.0, 2.9), (4.0, 3.9)]
+    grids = [e.grid for e in visions]
+    assert grids[1:] == [None, None]
+    grid, expected = grids[0], a_grid(0.9)
+    assert grid is not None
+    assert (grid.geometry, grid.stamp) == (expected.geometry, 0.9)
+    assert np.array_equal(grid.evidence.view(np.uint32), expected.evidence.view(np.uint32))
+    assert np.array_equal(grid.coverage, expected.coverage)
+    assert np.array_equal(grid.seen, expected.seen)

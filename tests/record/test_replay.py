@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer as PlainMcapWriter
 
 from navigator.config import NavigatorConfig
 from navigator.manager import NavigationManager, RunState
@@ -19,6 +21,7 @@ from navigator.record.mcap_read import (
     McapLog,
     ScanEvent,
     StateEvent,
+    VisionEvent,
     iter_scans,
     run_events,
 )
@@ -67,6 +70,25 @@ def test_the_events_are_the_runs_events_exactly(recorded_run: RecordedRun) -> No
         assert np.array_equal(scan.ranges, original.ranges)
     readings = [e.reading for e in events if isinstance(e, EncodersEvent)]
     assert readings == [r for _, r in recorded_run.capture.of("encoders")]
+    visions = [e for e in events if isinstance(e, VisionEvent)]
+    samples = [sample for _, sample in recorded_run.capture.of("vision")]
+    assert len(visions) == len(samples)
+    for vision, sample in zip(visions, samples, strict=True):
+        assert vision.stamp == sample.stamp
+        if sample.grid is None:
+            assert vision.grid is None
+            continue
+        assert vision.grid is not None  # the grid the manager got, bit for bit
+        assert vision.grid.geometry == sample.grid.geometry
+        assert vision.grid.stamp == sample.grid.stamp
+        assert np.array_equal(
+            vision.grid.evidence.view(np.uint32), sample.grid.evidence.view(np.uint32)
+        )
+        assert np.array_equal(
+            vision.grid.coverage.view(np.uint32), sample.grid.coverage.view(np.uint32)
+        )
+        assert np.array_equal(vision.grid.seen, sample.grid.seen)
+    assert sum(v.grid is not None for v in visions) > 20
     (state,) = [e for e in events if isinstance(e, StateEvent)]
     assert (state.before, state.after) == ("idle", "running")
     # each scan comes right before the cycle it triggered
@@ -262,3 +284,57 @@ def test_ranges_float32_cannot_hold_are_counted_and_reported(
     recorder.close()
     assert recorder.stats.inexact_scans == 1  # 0.1 is no float32; 0.5 is
     assert "1 scans had ranges that float32 does not hold exactly" in caplog.text
+
+
+def without_topic(source: Path, target: Path, topic: str) -> None:
+    """A copy of a log without ``topic``, rewritten by mcap's own writer (messages in file
+    order, metadata kept): a log of a navigator that did not write that topic yet."""
+    with source.open("rb") as stream, target.open("wb") as out:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None
+        writer = PlainMcapWriter(out)
+        writer.start(profile="ros2", library="an older navigator")
+        schemas = {
+            s.id: writer.register_schema(s.name, s.encoding, s.data)
+            for s in summary.schemas.values()
+        }
+        channels = {
+            c.id: writer.register_channel(c.topic, c.message_encoding, schemas[c.schema_id])
+            for c in summary.channels.values()
+            if c.topic != topic
+        }
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.id in channels:
+                writer.add_message(
+                    channels[channel.id],
+                    message.log_time,
+                    message.data,
+                    message.publish_time,
+                    message.sequence,
+                )
+        for metadata in reader.iter_metadata():
+            writer.add_metadata(metadata.name, metadata.metadata)
+        writer.finish()  # type: ignore[no-untyped-call]
+
+
+def test_a_log_without_grids_replays(recorded_run: RecordedRun, tmp_path: Path) -> None:
+    """A log written before /vision/grid was: its vision events come without grids.
+
+    Whether its decisions still replay identically is the manager's affair (a manager whose
+    vision comes from its local map decides otherwise without grids): only reading and
+    feeding are checked here.
+    """
+    path = tmp_path / "old.mcap"
+    without_topic(recorded_run.path, path, "/vision/grid")
+    with McapLog(path) as log_file:
+        assert "/vision/grid" not in log_file.topics()
+        visions = [e for e in run_events(log_file) if isinstance(e, VisionEvent)]
+    assert len(visions) == len(recorded_run.capture.of("vision"))
+    assert all(e.grid is None for e in visions)
+    assert any(e.histogram is not None for e in visions)
+    report = replay_log(path)
+    assert report.warnings == ()
+    logged = [c for c, _ in recorded_run.capture.of("cycle")]
+    assert [c.stamp for c in report.cycles] == [c.stamp for c in logged]
+    assert [c.logged for c in report.cycles] == [c.command for c in logged]

@@ -77,18 +77,27 @@ def test_json_minimal_scan_loads_with_its_values(tmp_path: Path) -> None:
     assert scan.angle_max == 0.5
 
 
-def test_json_no_return_conventions_all_become_inf(tmp_path: Path) -> None:
+def test_json_no_return_is_inf_and_no_valid_reading_is_nan(tmp_path: Path) -> None:
     path = tmp_path / "scan.json"
     # Written by hand: json.dumps would not show NaN/Infinity literally as a file would.
     path.write_text(
         '{"angle_min": 0, "angle_increment": 0.1, "range_min": 0.5, "range_max": 8,'
-        ' "ranges": [null, NaN, Infinity, 8, 8.0001, 7.999, 0.2, 0, 3]}',
+        ' "ranges": [null, NaN, Infinity, -Infinity, 8, 8.0001, 7.999, 0.2, 0, 3, 0.5]}',
         encoding="utf-8",
     )
     scan = load_scan_json(path)
-    inf = math.inf
-    # 7.999 < 8 stays; 0.2 and 0 are below range_min but >= 0: kept as they are.
-    np.testing.assert_array_equal(scan.ranges, [inf, inf, inf, inf, inf, 7.999, 0.2, 0.0, 3.0])
+    inf, nan = math.inf, math.nan
+    # no return: +Infinity and >= range_max (8, 8.0001); no valid reading: null, NaN,
+    # -Infinity (REP-117: too close), 0.2 and 0 (below range_min 0.5); 7.999, 3 and 0.5
+    # (at range_min) are returns.
+    np.testing.assert_array_equal(
+        scan.ranges, [nan, nan, inf, nan, inf, inf, 7.999, nan, nan, 3.0, 0.5]
+    )
+
+
+def test_json_zero_is_no_valid_reading_even_at_range_min_zero(tmp_path: Path) -> None:
+    scan = load_scan_json(_write_json(tmp_path, _scan_dict(range_min=0.0, ranges=[0, 0.0, 1e-3])))
+    np.testing.assert_array_equal(scan.ranges, [math.nan, math.nan, 1e-3])
 
 
 def test_json_optional_keys_are_allowed_and_stamp_is_used(tmp_path: Path) -> None:
@@ -150,7 +159,6 @@ def test_json_missing_keys_are_named(tmp_path: Path) -> None:
         ([True, 2.0], "ranges[0]: expected a number or null, got a boolean (true)"),
         ([1.0, [2.0]], "ranges[1]: expected a number or null, got an array"),
         ([1.0, 2.0, -0.5], "ranges[2] = -0.5: a range cannot be negative"),
-        ([1.0, -math.inf], "ranges[1] = -Infinity: a range cannot be negative"),
         ([], "ranges: is empty; a scan needs at least one reading"),
         ([1.0, 2**1023, 10**400], "ranges[2]: integer too large for a float"),
         ({"0": 1.0}, "ranges: expected an array of numbers, got an object"),
@@ -236,19 +244,22 @@ def test_scan_from_json_dict_names_its_source() -> None:
 # ---- JSON: writer ----------------------------------------------------------------------
 
 
-def test_writer_writes_null_for_no_returns_and_strict_json(tmp_path: Path) -> None:
+def test_writer_writes_null_for_invalid_range_max_for_no_return_and_strict_json(
+    tmp_path: Path,
+) -> None:
     scan = LaserScan(
         angle_min=-0.5,
         angle_increment=0.25,
-        range_min=0.0,
+        range_min=0.1,
         range_max=4.0,
-        ranges=np.array([1.0, math.inf, 4.0, 3.5]),
+        ranges=np.array([1.0, math.inf, 4.5, 3.5, math.nan, 0.05]),
         stamp=3.0,
     )
     data = scan_to_json_dict(scan)
-    # 4.0 >= range_max is a no-return by the convention, so it is written as one.
-    assert data["ranges"] == [1.0, None, None, 3.5]
-    assert data["angle_max"] == 0.25
+    # inf and 4.5 >= range_max are no-returns: written as range_max (read back as inf);
+    # NaN and 0.05 < range_min are no valid reading: null (read back as NaN).
+    assert data["ranges"] == [1.0, 4.0, 4.0, 3.5, None, None]
+    assert data["angle_max"] == 0.75
     path = tmp_path / "out.json"
     write_scan_json(scan, path)
 
@@ -256,7 +267,9 @@ def test_writer_writes_null_for_no_returns_and_strict_json(tmp_path: Path) -> No
         pytest.fail(f"non-standard JSON constant {token} written")
 
     assert json.loads(path.read_text(encoding="utf-8"), parse_constant=no_constants) == data
-    np.testing.assert_array_equal(load_scan(path).ranges, [1.0, math.inf, math.inf, 3.5])
+    np.testing.assert_array_equal(
+        load_scan(path).ranges, [1.0, math.inf, math.inf, 3.5, math.nan, math.nan]
+    )
 
 
 @st.composite
@@ -264,8 +277,12 @@ def _scans(draw: st.DrawFn) -> LaserScan:
     range_min = draw(st.floats(0.0, 1.0))
     range_max = draw(st.floats(range_min + 0.01, 100.0))
     n = draw(st.integers(1, 400))
+    # what a loader produces: no return, no valid reading, or a return in
+    # [range_min, range_max) that is not 0
     reading = st.one_of(
-        st.just(math.inf), st.floats(0.0, range_max, exclude_max=True, allow_subnormal=True)
+        st.just(math.inf),
+        st.just(math.nan),
+        st.floats(range_min, range_max, exclude_max=True).filter(bool),
     )
     return LaserScan(
         angle_min=draw(st.floats(-math.pi, math.pi)),
@@ -292,7 +309,7 @@ def test_json_round_trip_gives_an_equal_scan(
 @given(
     data=st.data(),
     n=st.integers(1, 200),
-    negative=st.one_of(st.floats(max_value=-1e-300, allow_infinity=True), st.just(-math.inf)),
+    negative=st.floats(max_value=-1e-300, allow_infinity=False),  # -inf is NaN (REP-117)
 )
 def test_json_negative_range_is_rejected_at_its_index(
     tmp_path_factory: pytest.TempPathFactory, data: st.DataObject, n: int, negative: float
@@ -377,8 +394,9 @@ def test_flaser_magic_no_return_constants_become_inf(tmp_path: Path) -> None:
     values = [1.25, 81.91, 81.83, 50.0, 51.15, 49.99, 0.0, 32.77]
     scan = load_carmen_scan(_write_log(tmp_path, [_flaser(values)]), 0)
     inf = math.inf
-    # Default limit 50 m: 32.77 (the Orebro log's constant) is below it and stays finite.
-    np.testing.assert_array_equal(scan.ranges, [1.25, inf, inf, inf, inf, 49.99, 0.0, 32.77])
+    # Default limit 50 m: 32.77 (the Orebro log's constant) is below it and stays finite;
+    # 0 is no valid reading (NaN), not a return at the laser.
+    np.testing.assert_array_equal(scan.ranges, [1.25, inf, inf, inf, inf, 49.99, math.nan, 32.77])
 
 
 def test_param_front_laser_max_applies_to_later_flaser_lines(tmp_path: Path) -> None:
@@ -590,8 +608,10 @@ def test_carmen_readings_survive_below_the_limit_and_become_inf_above(
 ) -> None:
     path = _write_log(tmp_path_factory.mktemp("carmen"), [_flaser(ranges)])
     scan = load_carmen_scan(path, 0)
-    expected = [r if r < FLASER_DEFAULT_RANGE_MAX else math.inf for r in ranges]
-    np.testing.assert_array_equal(scan.ranges, expected)
+    expected = [
+        math.nan if r == 0.0 else r if r < FLASER_DEFAULT_RANGE_MAX else math.inf for r in ranges
+    ]
+    np.testing.assert_array_equal(scan.ranges, expected)  # 0: no valid reading
 
 
 # ---- real logs -------------------------------------------------------------------------
@@ -624,7 +644,7 @@ def test_every_real_scan_loads(shared_data: Path, log: tuple[str, int, int, floa
         assert abs(scan.angle_max - math.pi / 2) <= scan.angle_increment
         finite = scan.ranges[np.isfinite(scan.ranges)]
         assert np.all((finite >= 0.0) & (finite < scan.range_max))
-        assert np.all(np.isfinite(scan.ranges) | np.isposinf(scan.ranges))
+        assert np.all(np.isfinite(scan.ranges) | np.isposinf(scan.ranges))  # no NaN in them
         inf_total += int(np.isposinf(scan.ranges).sum())
     assert inf_total == no_returns
 

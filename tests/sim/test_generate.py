@@ -1,6 +1,9 @@
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -10,21 +13,33 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from navigator.registry import RegistryError
-from navigator.sim.course import Barrel, Box, Course, Pothole, Wall, load_course, write_course
+from navigator.sim.course import (
+    Barrel,
+    Box,
+    Course,
+    Obstacle,
+    Pothole,
+    Wall,
+    load_course,
+    write_course,
+)
 from navigator.sim.generate import (
     GENERATORS,
     AutonomousGenerator,
     GeneratorParams,
+    LaneFrame,
     Piece,
+    barrel_row,
     cross_section_gap,
     generate_course,
     generator_kinds,
     largest_gap,
     sample_centreline,
+    u_of_barrels,
 )
 
 Array = npt.NDArray[np.float64]
-KINDS = ("autonomous", "debris", "leader")
+KINDS = tuple(generator_kinds())
 # Sampling resolution of the brute-force cross-section check below.
 STEP = 0.002
 
@@ -125,7 +140,8 @@ def circumradii(points: Array) -> Array:
         return np.asarray(ab * bc * ca / (2.0 * cross))
 
 
-def check_invariants(course: Course, params: GeneratorParams) -> None:
+def check_lane_invariants(course: Course, params: GeneratorParams) -> None:
+    """Length, start, curvature, heading bound and the lane's width: every kind's lane."""
     route = np.array(course.route)
     length = course.route_length
     # The route's chords are shorter than the arcs they sample, by ds^2 / (24 R^2) relative.
@@ -147,6 +163,13 @@ def check_invariants(course: Course, params: GeneratorParams) -> None:
     assert np.hypot(*(left - right).T) == pytest.approx(params.lane_width, abs=1e-5)
     for line in (left, right):
         assert distance_to_polyline(line, route).min() >= params.lane_width / 2 - 2e-3
+
+
+def check_invariants(course: Course, params: GeneratorParams) -> None:
+    """The lane, then obstacles in spaced groups, each group on one cross-section."""
+    check_lane_invariants(course, params)
+    length = course.route_length
+    route = np.array(course.route)
     # Obstacles: spaced groups, clear of the start and the goal, each leaving a gap.
     where = stations(course)
     if where:
@@ -164,6 +187,240 @@ def check_invariants(course: Course, params: GeneratorParams) -> None:
         assert gap >= params.required_gap - 2 * STEP
 
 
+# --- traps: the same brute force, on a grid of cross-sections over each trap -------------------
+
+
+def lane_coordinates(route: Array, point: Array) -> tuple[float, float]:
+    """Arc length along the route and signed distance to its left, of ``point``."""
+    s, foot, normal = project(route, point)
+    return s, float((point - foot) @ normal)
+
+
+def extent(route: Array, thing: Obstacle) -> tuple[float, float, float, float]:
+    """``(s_lo, s_hi, u_lo, u_hi)``: arc length and lateral extent of a barrel or a wall.
+
+    Exact where the route is straight: a barrel's centre +- its radius, a wall's corners.
+    """
+    if isinstance(thing, Barrel):
+        s, lateral = lane_coordinates(route, np.array([thing.x, thing.y]))
+        r = thing.radius
+        return s - r, s + r, lateral - r, lateral + r
+    su = np.array([lane_coordinates(route, p) for p in corners(thing)])
+    return su[:, 0].min(), su[:, 0].max(), su[:, 1].min(), su[:, 1].max()
+
+
+def corners(thing: Obstacle) -> Array:
+    """The corners of a wall's segment rectangles."""
+    assert isinstance(thing, Wall)
+    points = []
+    for cx, cy, hl, hw, yaw in thing.segment_boxes():
+        c, s = math.cos(yaw), math.sin(yaw)
+        for a, b in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            points.append((cx + a * hl * c - b * hw * s, cy + a * hl * s + b * hw * c))
+    return np.array(points)
+
+
+class Trap:
+    """Obstacles standing together along the route, as the checker finds them.
+
+    (A plain class: test_builtin.py loads this file by path, outside ``sys.modules``, where
+    a dataclass cannot be built.)
+    """
+
+    def __init__(self, things: list[Obstacle], s_lo: float, s_hi: float) -> None:
+        self.things = things
+        self.s_lo = s_lo  # [m] its extent along the route
+        self.s_hi = s_hi
+
+    @property
+    def kind(self) -> str:
+        if any(isinstance(t, Wall) for t in self.things):
+            return "dead-end"
+        return "wall" if self.s_hi - self.s_lo < 0.7 else "u"
+
+
+def find_traps(course: Course) -> list[Trap]:
+    """Cluster the obstacles by arc length: a new trap where 2 m of route lie between."""
+    route = np.array(course.route)
+    spans = []
+    for thing in course.obstacles:
+        s_lo, s_hi, _, _ = extent(route, thing)
+        spans.append((s_lo, s_hi, thing))
+    spans.sort(key=lambda span: span[0])
+    traps: list[Trap] = []
+    for lo, hi, thing in spans:
+        if traps and lo - traps[-1].s_hi < 2.0:
+            traps[-1].things.append(thing)
+            traps[-1].s_hi = max(traps[-1].s_hi, hi)
+        else:
+            traps.append(Trap([thing], lo, hi))
+    return traps
+
+
+def free_mask(course: Course, route: Array, stations: Array, u: Array) -> npt.NDArray[np.bool_]:
+    """Free samples (inside the paint's inner edges, in no obstacle) on each cross-section.
+
+    The route must be straight over ``stations``: the paint is found on the first and last
+    cross-sections (by distance to the line polylines) and the tighter edges used for all.
+    """
+    s_route = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))))
+    foot = np.stack([np.interp(stations, s_route, route[:, i]) for i in (0, 1)], axis=1)
+    _, _, normal = project(route, foot[len(foot) // 2])
+    points = (foot[:, None, :] + u[None, :, None] * normal[None, None, :]).reshape(-1, 2)
+    inside = np.ones(u.size, dtype=bool)
+    for k in (0, -1):
+        section = foot[k] + u[:, None] * normal[None, :]
+        paint = np.zeros(u.size, dtype=bool)
+        for line in course.lines:
+            array = np.array(line)
+            near = array[np.hypot(*(array - foot[k]).T) < u.max() + 1.0]
+            paint |= distance_to_polyline(section, near) <= course.line_width / 2
+        inside &= (u < u[paint & (u > 0)].min()) & (u > u[paint & (u < 0)].max())
+    clear = ~blocked(course, points).reshape(stations.size, u.size)
+    return clear & inside[None, :]
+
+
+def runs(free: npt.NDArray[np.bool_], u: Array) -> list[tuple[float, float]]:
+    """The free runs of one cross-section as (lo, hi) lateral positions of their samples."""
+    edges = np.diff(np.concatenate(([0], free.astype(np.int8), [0])))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(float(u[a]), float(u[b])) for a, b in zip(starts, stops, strict=True)]
+
+
+def check_trap_invariants(course: Course, params: GeneratorParams) -> None:
+    """Traps on straights, inside the lane, apart, each with a way past the whole of it."""
+    check_lane_invariants(course, params)
+    assert course.potholes == ()
+    assert all(isinstance(t, Barrel | Wall) for t in course.obstacles)
+    route = np.array(course.route)
+    length = course.route_length
+    traps = find_traps(course)
+    assert traps
+    # Apart: clear lane to see each trap from (the approach) and to leave it (the exit).
+    assert traps[0].s_lo >= params.lead_in + params.trap_approach - 0.01
+    assert traps[-1].s_hi <= length - params.lead_out
+    for a, b in itertools.pairwise(traps):
+        assert b.s_lo - a.s_hi >= params.trap_approach + params.trap_exit - 0.01
+    s_route = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))))
+    heading = np.arctan2(*np.diff(route, axis=0)[:, ::-1].T)
+    half = params.lane_width / 2 + 0.3
+    u = np.arange(-half, half + STEP / 2, STEP)
+    for trap in traps:
+        # On a straight, from trap_approach before it to trap_exit after it (less 0.3 m:
+        # the route's samples need not fall on the straight's ends).
+        on = (s_route[:-1] >= trap.s_lo - params.trap_approach + 0.3) & (
+            s_route[1:] <= trap.s_hi + params.trap_exit - 0.3
+        )
+        assert np.ptp(heading[on]) < 1e-4
+        # Inside the lane: within the paint's inner edges, less 5 cm.
+        for thing in trap.things:
+            _, _, u_lo, u_hi = extent(route, thing)
+            inner = params.lane_width / 2 - params.line_width / 2 - 0.05
+            assert -inner - 1e-5 <= u_lo <= u_hi <= inner + 1e-5
+        # A way past the whole trap: a straight band, free on every cross-section over it
+        # (every 5 cm, and through every barrel's centre), as wide as the required gap.
+        barrel_s = [
+            lane_coordinates(route, np.array([b.x, b.y]))[0]
+            for b in trap.things
+            if isinstance(b, Barrel)
+        ]
+        stations = np.union1d(np.arange(trap.s_lo - 0.3, trap.s_hi + 0.3, 0.05), barrel_s)
+        # (Only the trap's own obstacles: the clustering left everything else 2 m away.)
+        alone = dataclasses.replace(course, obstacles=tuple(trap.things))
+        free = free_mask(alone, route, stations, u)
+        everywhere = np.all(free, axis=0)
+        widest = max(b - a for a, b in runs(everywhere, u))
+        assert widest >= params.required_gap - 2 * STEP
+        check_trap_shape(trap, route, free, u, params)
+    # No overlap between barrels.
+    barrels = [t for t in course.obstacles if isinstance(t, Barrel)]
+    for one, other in itertools.combinations(barrels, 2):
+        assert math.hypot(one.x - other.x, one.y - other.y) > one.radius + other.radius
+    # The route is clear of obstacles outside the traps, by 1 m.
+    outside = np.ones(len(route), dtype=bool)
+    for trap in traps:
+        outside &= (s_route < trap.s_lo - 1.0) | (s_route > trap.s_hi + 1.0)
+    for thing in course.obstacles:
+        if isinstance(thing, Barrel):
+            d = np.hypot(*(route[outside] - [thing.x, thing.y]).T) - thing.radius
+        else:
+            assert isinstance(thing, Wall)
+            d = distance_to_polyline(route[outside], np.array(thing.points)) - thing.thickness / 2
+        assert d.min() >= 1.0
+
+
+def check_trap_shape(
+    trap: Trap,
+    route: Array,
+    free: npt.NDArray[np.bool_],
+    u: Array,
+    params: GeneratorParams,
+) -> None:
+    """What makes each trap a trap: the straight line along the route runs into it."""
+    body = params.vehicle_width
+    if trap.kind == "u":
+        check_u_opens_towards_the_start(trap, route, params)
+        return
+    # A wall: on the cross-section where the most is blocked, one way through as wide as the
+    # body, not on the route (u = 0): the vehicle must steer to one side.
+    k = int(np.argmin(free.sum(axis=1)))
+    ways = [(a, b) for a, b in runs(free[k], u) if b - a >= body]
+    assert len(ways) == 1
+    ((lo, hi),) = ways
+    assert lo > 0.0 or hi < 0.0
+    if trap.kind == "wall":
+        assert min(abs(lo), abs(hi)) >= params.trap_min_offset - 2 * STEP
+        return
+    # A dead end: the way out is at a line (within two samples of the paint's inner edge),
+    # and on cross-sections before the closure an obstacle (the return) stands between the
+    # route and the way out: the closure is in sight before the exit.
+    inside = free.any(axis=0)
+    edge = u[inside].max() if hi > 0 else u[inside].min()
+    assert min(abs(hi - edge), abs(lo - edge)) <= 2 * STEP
+    ahead = free[: max(k - 10, 1)]  # the cross-sections at least 0.5 m before the closure
+    between = (u > 0.0) & (u < lo) if lo > 0.0 else (u < 0.0) & (u > hi)
+    assert (~ahead[:, between]).any(axis=1).mean() > 0.5
+
+
+def check_u_opens_towards_the_start(trap: Trap, route: Array, params: GeneratorParams) -> None:
+    """A U: two arm ends on the mouth line, the route between them, closed sides and back."""
+    body = params.vehicle_width
+    barrels = [t for t in trap.things if isinstance(t, Barrel)]
+    assert len(barrels) == len(trap.things)
+    r = barrels[0].radius
+    su = np.array([lane_coordinates(route, np.array([b.x, b.y])) for b in barrels])
+    s, lateral = su[:, 0], su[:, 1]
+    mouth, back = s.min(), s.max()
+    left, right = lateral.max(), lateral.min()
+    # The two barrels nearest the start are the ends of the arms, at the U's two sides.
+    ends = np.sort(lateral[s < mouth + 0.01])
+    assert ends == pytest.approx([right, left], abs=1e-4)
+    # The route enters the mouth: it passes between the arms' inner surfaces, which are
+    # wider apart than the body.
+    assert right + r < 0.0 < left - r
+    assert (left - r) - (right + r) > body
+    # Closed: each arm (from the mouth to the back) and the back row (from side to side)
+    # leave no gap the body could pass.
+    for row, along in (
+        (np.abs(lateral - left) < 0.01, s),
+        (np.abs(lateral - right) < 0.01, s),
+        (s > back - 0.01, lateral),
+    ):
+        ordered = np.sort(along[row])
+        assert np.diff(ordered).max() - 2 * r < body
+        assert ordered[-1] - ordered[0] > 2 * r
+    # The barrels' centroid is ahead of the mouth: the U opens towards the start.
+    assert s.mean() > mouth + r
+
+
+CHECKERS: dict[str, Callable[[Course, GeneratorParams], None]] = {
+    "autonomous": check_invariants,
+    "debris": check_invariants,
+    "leader": check_invariants,
+    "trap": check_trap_invariants,
+}
+
+
 # --- tests ---------------------------------------------------------------------------------
 
 
@@ -173,12 +430,16 @@ def test_same_seed_gives_the_same_course(kind: str) -> None:
     assert generate_course(kind, 12345) != generate_course(kind, 12346)
 
 
+def test_every_registered_kind_has_a_checker() -> None:
+    assert set(CHECKERS) == set(generator_kinds())
+
+
 @pytest.mark.parametrize("kind", KINDS)
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_generated_courses_keep_their_invariants(kind: str, seed: int) -> None:
     course = generate_course(kind, seed)
-    check_invariants(course, GENERATORS.get(kind).default_params)
+    CHECKERS[kind](course, GENERATORS.get(kind).default_params)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -270,10 +531,10 @@ def test_length_override() -> None:
 
 
 def test_registry_refuses_duplicates_and_names_known_kinds() -> None:
-    assert generator_kinds() == ["autonomous", "debris", "leader"]
+    assert generator_kinds() == ["autonomous", "debris", "leader", "trap"]
     with pytest.raises(RegistryError, match="already registered"):
         GENERATORS.register("autonomous")(AutonomousGenerator())
-    with pytest.raises(RegistryError, match=r"known: autonomous, debris, leader.*'debris'"):
+    with pytest.raises(RegistryError, match=r"known: autonomous, debris, leader, trap.*'debris'"):
         generate_course("debri", 1)
 
 
@@ -317,3 +578,122 @@ def test_cross_section_gap_by_hand() -> None:
     # A box rotated 90 deg blocks its length across the lane.
     box = Box(5.0, -0.2, 1.0, 0.2, math.pi / 2, 0.3)
     assert cross_section_gap([box], (5.0, 0.0), 0.0, 3.0, 0.076) == pytest.approx(1.462 - 0.3)
+
+
+# --- traps ---------------------------------------------------------------------------------
+
+TRAP = GENERATORS.get("trap").default_params
+
+
+def test_trap_courses_mix_the_three_traps_and_say_so() -> None:
+    seen = {"u": 0, "wall": 0, "dead-end": 0}
+    for seed in range(8):
+        course = generate_course("trap", seed)
+        kinds = [trap.kind for trap in find_traps(course)]
+        for kind in seen:
+            seen[kind] += kinds.count(kind)
+        # The description counts what the checker finds.
+        assert course.description.endswith(
+            f"traps: {kinds.count('u')} x U, {kinds.count('wall')} x offset gap, "
+            f"{kinds.count('dead-end')} x dead end"
+        )
+        # The other kinds' lengths (a 1e-4 share lost to the chords of the arcs) and time
+        # limit: length / 0.5 m/s, at least 120 s, in whole seconds.
+        assert 100.0 * (1 - 1e-4) <= course.route_length <= 200.0 + 1e-5
+        assert course.time_limit == math.ceil(max(120.0, course.route_length / 0.5))
+    assert min(seen.values()) >= 3
+
+
+def test_u_traps_open_towards_the_start() -> None:
+    checked = 0
+    for seed in range(6):
+        course = generate_course("trap", seed)
+        route = np.array(course.route)
+        for trap in find_traps(course):
+            if trap.kind == "u":
+                check_u_opens_towards_the_start(trap, route, TRAP)
+                checked += 1
+    assert checked >= 4
+
+
+def test_the_trap_checker_catches_a_closed_way_and_a_reversed_u() -> None:
+    course = generate_course("trap", 2)  # three U traps, on straights heading along +x
+    route = np.array(course.route)
+    first = find_traps(course)[0]
+    assert first.kind == "u"
+    barrels = [b for b in first.things if isinstance(b, Barrel)]
+    centres = np.array([(b.x, b.y) for b in barrels])
+    s = np.array([lane_coordinates(route, c)[0] for c in centres])
+    _, foot, normal = project(route, centres[np.argmin(s)])  # beside the mouth
+    tangent = np.array([normal[1], -normal[0]])
+    # A barrel 2.1 m to each side of the route, 1 m past the mouth: within the way on the
+    # U's open side (which runs from the U, 1.1 to 1.3 m from the route, to the paint at
+    # 2.712 m), leaving 0.5-0.7 m and 0.3 m beside it; no 1.45 m way is left.
+    extra = tuple(
+        Barrel(float(x), float(y), 0.3, 0.95)
+        for x, y in (foot + tangent + side * 2.1 * normal for side in (1, -1))
+    )
+    closed = dataclasses.replace(course, obstacles=(*course.obstacles, *extra))
+    with pytest.raises(AssertionError):
+        check_trap_invariants(closed, TRAP)
+    # The same U mirrored along the route about its middle: it opens towards the goal.
+    middle = (s.min() + s.max()) / 2
+    moved = centres + 2 * (middle - s)[:, None] * tangent[None, :]
+    mirrored: list[Obstacle] = [
+        Barrel(float(x), float(y), b.radius, b.height)
+        for b, (x, y) in zip(barrels, moved, strict=True)
+    ]
+    with pytest.raises(AssertionError):
+        check_u_opens_towards_the_start(Trap(mirrored, first.s_lo, first.s_hi), route, TRAP)
+
+
+def test_u_of_barrels_by_hand() -> None:
+    # Corners 3 x 0.7 = 2.1 m apart (laterals -1.05, +1.05), arms two spacings long: arm
+    # barrels at along 0.3 (surface on the mouth line), 1.0 and 1.7, the back row at 1.7.
+    barrels = u_of_barrels(LaneFrame((10.0, 0.0), 0.0), centre=0.0, spacing=0.7, arm_spacings=2)
+    assert np.array([(b.x, b.y) for b in barrels]) == pytest.approx(
+        np.array(
+            [
+                (10.3, -1.05),
+                (11.0, -1.05),
+                (11.7, -1.05),
+                (11.7, -0.35),
+                (11.7, 0.35),
+                (11.7, 1.05),
+                (11.0, 1.05),
+                (10.3, 1.05),
+            ]
+        )
+    )
+    # Heading north: along is +y, the lane's left is -x.
+    turned = u_of_barrels(
+        LaneFrame((0.0, 0.0), math.pi / 2), centre=0.5, spacing=0.8, arm_spacings=3
+    )
+    assert (turned[0].x, turned[0].y) == pytest.approx((-0.5 + 1.2, 0.3))
+    assert (turned[3].x, turned[3].y) == pytest.approx((-0.5 + 1.2, 0.3 + 3 * 0.8))
+    with pytest.raises(ValueError, match="spacing must be > 2 radius"):
+        u_of_barrels(LaneFrame((0.0, 0.0), 0.0), centre=0.0, spacing=0.6, arm_spacings=2)
+
+
+def test_barrel_row_by_hand() -> None:
+    # From 0.2 towards -2.662, 0.8 m apart: centres -0.1, -0.9, -1.7; a fourth (-2.5) would
+    # reach -2.8, past the stop. The slit left, -2.0 to -2.662, is narrower than 0.8.
+    row = barrel_row(LaneFrame((5.0, 0.0), 0.0), 0.3, 0.2, -2.662, 0.8)
+    assert np.array([(b.x, b.y) for b in row]) == pytest.approx(
+        np.array([(5.3, -0.1), (5.3, -0.9), (5.3, -1.7)])
+    )
+    assert barrel_row(LaneFrame((5.0, 0.0), 0.0), 0.3, 2.0, 2.5, 0.8) == []
+
+
+def test_trap_parameters_that_cannot_fit_are_refused() -> None:
+    # The offset gap needs the most: both sides of the centreline, 0.2 m to the gap's near
+    # edge, the widest way (1.45 + 0.01 + 0.3, and 1e-4), a barrel (0.6) and 0.05 to the
+    # paint: 2 x (0.2 + 1.76 + 0.6 + 0.05) = 5.22 m between the paint's inner edges.
+    narrow = dataclasses.replace(TRAP, lane_width=4.0)
+    with pytest.raises(ValueError, match=r"lane_width - line_width >= 5\.220 .* got 3\.924"):
+        generate_course("trap", 0, params=narrow)
+    loose = dataclasses.replace(TRAP, trap_max_barrel_gap=0.4)
+    with pytest.raises(ValueError, match=r"trap_max_barrel_gap .* < vehicle_width"):
+        generate_course("trap", 0, params=loose)
+    with pytest.raises(ValueError, match="trap_u_fraction \\+ trap_wall_fraction <= 1"):
+        GeneratorParams(trap_u_fraction=0.7, trap_wall_fraction=0.4)

@@ -13,11 +13,18 @@ from typing import Any
 import numpy as np
 
 from navigator.config import NavigatorConfig, load_config
-from navigator.pipeline import FusedPipeline, ScanPipeline, VisionOutput
+from navigator.fusion.vfh import LaserHistogram
+from navigator.pipeline import (
+    FusedDecision,
+    FusedPipeline,
+    LaserDecision,
+    ScanPipeline,
+    VisionOutput,
+)
 from navigator.planning.base import PlanResult
 from navigator.record.scan_files import iter_carmen_scans, load_scan
 from navigator.sim import SimulatedLms200, builtin_course
-from navigator.types import CameraFrame, LaserScan, PolarHistogram, Pose2D
+from navigator.types import CameraFrame, LaserScan, PolarHistogram, Pose2D, SteeringCommand
 
 # Where a developer's clone finds the real recorded data (ARCHITECTURE: ../shared/data).
 DEFAULT_REAL_SCANS = Path("../shared/data/laser/csail-robotlaser1/csail.log")
@@ -41,12 +48,18 @@ def load_config_file(path: Path | None) -> NavigatorConfig:
     return NavigatorConfig() if path is None else load_config(path)
 
 
-def decision_to_json(result: PlanResult) -> dict[str, Any]:
-    """The ``navigator decide --json`` object (README, "decide")."""
+def decision_to_json(decision: LaserDecision | FusedDecision) -> dict[str, Any]:
+    """The ``navigator decide --json`` object (README, "decide").
+
+    ``speed_mps``, ``turn_rate_radps`` and ``reason`` are the decision's, under its caps;
+    ``planned`` is the planner's own command, ``caps`` each cap (limit and reason), and
+    ``laser`` the scan's validity (valid share, unknown sectors, field of view).
+    """
+    result = decision.result
     chosen = result.chosen
     return {
-        "speed_mps": result.command.speed,
-        "turn_rate_radps": result.command.turn_rate,
+        "speed_mps": decision.command.speed,
+        "turn_rate_radps": decision.command.turn_rate,
         "heading_rad": result.heading,
         "pod": result.pod.tolist(),
         "passability": {
@@ -62,18 +75,36 @@ def decision_to_json(result: PlanResult) -> dict[str, Any]:
             "centroid_deg": math.degrees(chosen.centroid),
             "mean_passability": chosen.mean_passability,
         },
-        "reason": result.reason,
+        "reason": decision.reason,
+        "planned": {
+            "speed_mps": result.command.speed,
+            "turn_rate_radps": result.command.turn_rate,
+        },
+        "caps": [{"limit_mps": cap.limit, "reason": cap.reason} for cap in decision.caps],
+        "laser": laser_to_json(decision.analysis),
     }
 
 
-def describe_decision(result: PlanResult) -> str:
-    """One line for people."""
-    command = result.command
-    if result.chosen is None:
-        return f"STOP (speed 0): {result.reason}"
+def laser_to_json(laser: LaserHistogram) -> dict[str, Any]:
+    """What the scan's beams said, for ``decide --json`` (unknown is not free)."""
+    return {
+        "valid_fraction": laser.valid_fraction,
+        "unknown_sectors": int(laser.unknown.sum()),
+        "field_of_view_deg": [math.degrees(angle) for angle in laser.field_of_view],
+    }
+
+
+def describe_decision(
+    result: PlanResult, command: SteeringCommand | None = None, reason: str | None = None
+) -> str:
+    """One line for people: ``command`` and ``reason`` (default: the planner's own)."""
+    command = result.command if command is None else command
+    reason = result.reason if reason is None else reason
+    if result.chosen is None or (command.speed == 0.0 and command.turn_rate == 0.0):
+        return f"STOP (speed 0): {reason}"
     return (
         f"speed {command.speed:.2f} m/s, turn {command.turn_rate:+.3f} rad/s "
-        f"(steer {math.degrees(result.heading):+.1f} deg): {result.reason}"
+        f"(steer {math.degrees(result.heading):+.1f} deg): {reason}"
     )
 
 
@@ -140,16 +171,17 @@ def decide(
     config, base_dir = camera_config(load_config_file(config_path), camera_config_path)
     scan = load_scan(scan_path, carmen_line)
     vision_output: VisionOutput | None = None
+    decision: LaserDecision | FusedDecision
     if images:
         pipeline = FusedPipeline(config, planner, base_dir)
         frames = read_frames(images, pipeline.vision.camera_ids)
-        fused = pipeline.decide(scan, frames)
-        laser, result, vision_output = fused.laser, fused.result, fused.vision
+        decision = pipeline.decide(scan, frames)
+        vision_output = decision.vision
     else:
         decision = ScanPipeline(config, planner).decide(scan)
-        laser, result = decision.laser, decision.result
+    laser, result = decision.laser, decision.result
     if as_json:
-        report = decision_to_json(result)
+        report = decision_to_json(decision)
         if vision_output is not None:
             report["vision"] = vision_to_json(vision_output)
         print(json.dumps(report))
@@ -162,7 +194,7 @@ def decide(
             statuses = ", ".join(f"{r.camera_id} {r.status}" for r in vision_output.result.cameras)
             usable = "" if vision_output.result.usable else " -- no usable evidence: laser only"
             print(f"cameras: {statuses}{usable}")
-        print(f"decision: {describe_decision(result)}")
+        print(f"decision: {describe_decision(result, decision.command, decision.reason)}")
     if plot is not None:
         from navigator.viz.figures import save_decision  # noqa: PLC0415 -- matplotlib only when plotting
 
@@ -240,7 +272,7 @@ def figures(out: Path, *, config_path: Path | None = None) -> int:
         fig.save_figure_7(out / "fig7_passability.png", result, fused.centres),
     ]
     print(f"scene: {scene.name} (course '{scene.course}', vehicle at x={scene.pose.x} m)")
-    print(f"decision: {describe_decision(result)}")
+    print(f"decision: {describe_decision(result, decision.command, decision.reason)}")
     for path in written:
         print(f"wrote {path}")
     return 0

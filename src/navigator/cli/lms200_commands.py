@@ -53,8 +53,9 @@ def positive_float(text: str) -> float:
 
 
 def describe_scan(index: int, scan: LaserScan) -> str:
-    """One line: stamp, beams, nearest return, how many beams saw nothing."""
+    """One line: stamp, beams, nearest return, how many beams saw nothing or were invalid."""
     finite = np.isfinite(scan.ranges)
+    invalid = int(np.isnan(scan.ranges).sum())
     head = (
         f"scan {index + 1}: stamp {scan.stamp:.3f} s, {scan.ranges.size} beams "
         f"{math.degrees(scan.angle_min):+.1f}..{math.degrees(scan.angle_max):+.1f} deg"
@@ -65,7 +66,7 @@ def describe_scan(index: int, scan: LaserScan) -> str:
     return (
         f"{head}, nearest {scan.ranges[nearest]:.3f} m at "
         f"{math.degrees(scan.angles()[nearest]):+.1f} deg, "
-        f"{int((~finite).sum())} without return"
+        f"{int(np.isposinf(scan.ranges).sum())} without return, {invalid} invalid"
     )
 
 

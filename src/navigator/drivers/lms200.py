@@ -40,12 +40,16 @@ byte loop in Python. The tests check the table against the loop with hypothesis.
 Scans (spec, "0xB0 measured values"). Value 0 is at the scanner's right, which is -90 deg
 in REP-103 (x ahead, y left), so ``angle_min = -range/2`` and the angles grow to the left
 by the resolution: -90..+90 deg in 0.5 deg steps, 361 values, for 180 deg / 0.5 deg.
-Distances are bits 0-12 of each value, in cm or mm as the unit bits of the count word say;
-8183 or more means no return and becomes ``inf``. Metres are held in float32 and widened
-back, as ``sensor_msgs/LaserScan`` holds them (the simulator does the same, so a logged
-real or simulated scan replays bit for bit). ``range_max`` is 8.0 m in mm mode (the 8 m
-range mode) and 80.0 m in cm mode; readings up to 8182 mm / 8182 cm are kept as returns,
-as the spec says, even where they exceed ``range_max``.
+Distances are bits 0-12 of each value, in cm or mm as the unit bits of the count word say.
+8183 means no return and becomes ``inf``; 8184..8191 are the datasheet's error values
+(dazzle, operation overflow, signal-to-noise ratio too small, value not valid) and become
+NaN, "no valid reading" (REP-117), as does a distance below ``range_min`` (0). The spec
+treats "8183 or more" as no return; taking the error values as free space would let a
+dazzled beam clear the way, so they are kept apart (docs/hardware.md). Metres are held
+in float32 and widened back, as ``sensor_msgs/LaserScan`` holds them (the simulator does
+the same, so a logged real or simulated scan replays bit for bit). ``range_max`` is
+8.0 m in mm mode (the 8 m range mode) and 80.0 m in cm mode; readings up to 8182 mm /
+8182 cm are kept as returns, as the spec says, even where they exceed ``range_max``.
 
 Host timestamps. The scanner sends no time of its own. A scan is stamped with
 ``time.monotonic()`` at the moment its last byte arrived minus the time the telegram took
@@ -121,7 +125,11 @@ ANGULAR_RANGES_DEG: Final = (100, 180)
 RESOLUTIONS_CDEG: Final = (100, 50, 25)
 
 NO_RETURN_CODE: Final = 8183
-"""Distance codes at or above this (cm or mm) mean no return (spec, ``0xB0``)."""
+"""The distance code (cm or mm) of no return: nothing within range (spec, ``0xB0``)."""
+FIRST_ERROR_CODE: Final = 8184
+"""Codes from this to 8191 are the datasheet's error values: no valid reading (NaN)."""
+INVALID_CODE: Final = 8191
+"""The code :func:`codes_from_ranges` sends for NaN (an error value, as a scanner would)."""
 DISTANCE_MASK: Final = 0x1FFF  # bits 0-12; bits 13-15 are flags
 COUNT_MASK: Final = 0x03FF  # bits 0-9 of the count word
 UNIT_SHIFT: Final = 14
@@ -314,11 +322,12 @@ def measurement_telegram(codes: npt.ArrayLike, unit: int = UNIT_MM, status: int 
 
 
 def codes_from_ranges(ranges_m: npt.ArrayLike, unit: int = UNIT_MM) -> UInt16Array:
-    """Distance codes of ranges [m] as the scanner sends them (``inf``/far -> 8183)."""
+    """Distance codes of ranges [m] as the scanner sends them (``inf``/far -> 8183, NaN -> 8191)."""
     metres = np.asarray(ranges_m, dtype=np.float64)
     with np.errstate(invalid="ignore", over="ignore"):
         codes = np.round(metres * UNITS_PER_METRE[unit])
     codes = np.where(np.isfinite(codes) & (codes < NO_RETURN_CODE), codes, NO_RETURN_CODE)
+    codes[np.isnan(metres)] = INVALID_CODE
     result: UInt16Array = np.maximum(codes, 0).astype(np.uint16)
     return result
 
@@ -571,7 +580,8 @@ def scan_from_measurements(
         geometry: The range and resolution the scanner was set to.
 
     Returns:
-        The scan, REP-103 angles from ``geometry``, ``inf`` for no return.
+        The scan, REP-103 angles from ``geometry``, ``inf`` for no return (8183), NaN for
+        no valid reading (8184..8191, below ``RANGE_MIN_M``).
 
     Raises:
         TelegramError: The data's length, count or unit does not fit the spec or geometry.
@@ -594,7 +604,9 @@ def scan_from_measurements(
     codes = np.frombuffer(data, dtype="<u2", count=count, offset=2) & DISTANCE_MASK
     # Division, not a multiplication by 0.001: it gives the float64 the simulator rounds.
     metres = (codes / UNITS_PER_METRE[unit]).astype(np.float32)
-    metres[codes >= NO_RETURN_CODE] = np.inf
+    metres[codes == NO_RETURN_CODE] = np.inf
+    too_near = codes < round(RANGE_MIN_M * UNITS_PER_METRE[unit])  # codes: no float32 rounding
+    metres[(codes >= FIRST_ERROR_CODE) | too_near] = np.nan
     return LaserScan(
         angle_min=geometry.angle_min,
         angle_increment=geometry.angle_increment,

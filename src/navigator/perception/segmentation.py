@@ -10,7 +10,7 @@ what we do:
   exceeds the threshold, one object ends and another, nearer or farther, begins: the
   silhouette edges of a barrel against the background are jumps of metres, while the
   surface of one object changes by millimetres to centimetres per 0.5 deg beam.
-- A beam without a return (``inf``, or below ``range_min``) belongs to no segment and
+- A beam without a return (``inf``; NaN or below ``range_min``) belongs to no segment and
   always separates its neighbours: nothing is known to join them.
 - A segment is a maximal run of neighbouring valid beams without a jump. Every valid beam
   is in exactly one segment; single-beam segments are kept (their width is 0) and left to
@@ -81,7 +81,11 @@ class Segment:
 
 
 def valid_beams(scan: LaserScan) -> BoolArray:
-    """The beams with a return: finite and at least ``range_min``."""
+    """The beams with a return: finite and at least ``range_min``.
+
+    Neither a no-return (``inf``) nor a beam without a valid reading (NaN, below
+    ``range_min``: :class:`~navigator.types.LaserScan`) is one.
+    """
     ranges = scan.ranges
     valid: BoolArray = np.isfinite(ranges) & (ranges >= scan.range_min)
     return valid

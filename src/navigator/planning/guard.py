@@ -21,6 +21,25 @@ checked before it is sent:
 3. With no safe candidate the vehicle stops; a stop touches nothing (the vehicle does not
    move), so a vehicle boxed in stops rather than scraping its way out: the judge then
    calls it stuck, honestly.
+
+Two kinds of points are checked (both remembered by the local map,
+:mod:`navigator.mapping.local_map`):
+
+* **obstacles**, the laser's returns (and trap mouths marked blocked): against the body;
+* **ground marks**, cells of camera evidence (paint, potholes, debris lower than the
+  laser's scan plane: the cameras cannot tell them apart). Against the *wheels*: the two
+  drive wheels' and the caster's contact points, each a square of one map cell (a mark is
+  a cell centre, so a contact point touches the cell when within half a cell of it) grown
+  by the margin; a wheel must not touch a line or a pothole (course-format.md's judge
+  rules). And against the *body*, so that low debris is not driven into (nor swung into
+  by the rear corners on a turn), except for marks already under the body at t = 0: a
+  line the body stands over is not an obstacle to it, and blocking every motion then
+  would freeze the vehicle where only moving on helps. The body may cross paint by the
+  judge's rules (only the wheels count), but the cameras cannot tell paint from a box
+  lower than the laser, so the guard keeps the body off both: a vehicle squeezed against
+  a line by a turn on the spot is then left to the recovery (docs/navigation.md).
+  Likewise a mark already touching a wheel's contact square at t = 0 is left to the body
+  check: the wheel is on it, and only moving off it helps.
 """
 
 from __future__ import annotations
@@ -32,7 +51,7 @@ import numpy as np
 
 from navigator.config import VehicleParams
 from navigator.jit import compiled
-from navigator.types import FloatArray, SteeringCommand
+from navigator.types import FloatArray, IntArray, SteeringCommand
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,14 +63,21 @@ class GuardParams:
     margin: float = 0.05  # [m] added to the footprint on every side
     reach: float = 4.0  # [m] points farther than this from the axle are not checked
     turn_candidates: int = 9  # turning rates tried across +-max_turn_rate when one is needed
+    mark_half_size: float = 0.03  # [m] half a map cell: a ground mark is a cell centre
 
 
 def first_contact(
-    points: FloatArray, command: SteeringCommand, vehicle: VehicleParams, params: GuardParams
+    points: FloatArray,
+    command: SteeringCommand,
+    vehicle: VehicleParams,
+    params: GuardParams,
+    ground: FloatArray | None = None,
 ) -> float:
-    """Time [s] at which the swept footprint first touches a point; inf within the horizon.
+    """Time [s] at which the swept vehicle first touches a point; inf within the horizon.
 
-    ``points`` are (n, 2) obstacle points in ``base_link``.
+    ``points`` are (n, 2) obstacle points in ``base_link`` (checked against the body);
+    ``ground`` (m, 2) ground marks (checked against the wheels and, but for those under it
+    at t = 0, the body; module docstring).
     """
     # The footprint's axle stays within speed * horizon of where it is now, so no point
     # farther than that plus the footprint's own radius can be touched: skip those.
@@ -61,6 +87,9 @@ def first_contact(
         max(front, rear), vehicle.width / 2.0 + params.margin
     )
     steps = round(params.horizon / params.step)
+    body = np.array(
+        [vehicle.axle_to_front, vehicle.length - vehicle.axle_to_front, vehicle.width / 2.0]
+    )
     hit = _first_contact_step(
         np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2),
         command.speed,
@@ -68,12 +97,136 @@ def first_contact(
         params.step,
         steps,
         radius_bound,
-        vehicle.axle_to_front,
-        vehicle.length - vehicle.axle_to_front,
-        vehicle.width / 2.0,
+        body[0],
+        body[1],
+        body[2],
         params.margin,
     )
+    if ground is not None and ground.size:
+        half_track = vehicle.track / 2.0
+        wheels = np.array([[0.0, half_track], [0.0, -half_track], [-vehicle.caster_offset, 0.0]])
+        ground_hit = _first_ground_contact_step(
+            np.ascontiguousarray(ground, dtype=np.float64).reshape(-1, 2),
+            command.speed,
+            command.turn_rate,
+            params.step,
+            steps,
+            radius_bound,
+            body,
+            wheels,
+            params.mark_half_size,
+            params.margin,
+        )
+        if ground_hit >= 0 and (hit < 0 or ground_hit < hit):
+            hit = ground_hit
     return params.step * hit if hit >= 0 else math.inf
+
+
+@compiled
+def _pose_at(speed: float, turn_rate: float, t: float) -> tuple[float, float, float]:
+    """Axle position and heading after ``t`` seconds on the command's arc from the origin."""
+    theta = turn_rate * t
+    if abs(turn_rate) < 1e-9:
+        return speed * t, 0.0, theta
+    radius = speed / turn_rate
+    return radius * math.sin(theta), radius * (1.0 - math.cos(theta)), theta
+
+
+@compiled
+def _in_box(along: float, across: float, front: float, rear: float, half: float) -> bool:
+    return along <= front and along >= -rear and abs(across) <= half
+
+
+@compiled
+def _ground_margins(
+    points: FloatArray,
+    radius_bound: float,
+    body: FloatArray,
+    wheels: FloatArray,
+    mark_half: float,
+    margin: float,
+) -> tuple[IntArray, FloatArray, FloatArray]:
+    """The marks within reach, and how far each reaches against the body and each wheel.
+
+    A mark is a cell: it touches the body (or a wheel's contact point) when its centre is
+    within half a cell of it, and the margin comes on top. Already touching at t = 0: not
+    checked (-1); grazing, within the margin at t = 0: exact contact only (half a cell);
+    else half a cell plus the margin.
+    """
+    front, rear, half_width = body[0], body[1], body[2]
+    touch = mark_half + margin
+    near = np.empty(points.shape[0], dtype=np.intp)
+    body_grow = np.empty(points.shape[0])
+    wheel_grow = np.empty((points.shape[0], wheels.shape[0]))
+    count = 0
+    bound2 = radius_bound * radius_bound
+    for i in range(points.shape[0]):
+        px, py = points[i, 0], points[i, 1]
+        if px * px + py * py > bound2:
+            continue
+        near[count] = i
+        # a mark is a cell: it touches the body when its centre is within half a cell
+        if _in_box(px, py, front + mark_half, rear + mark_half, half_width + mark_half):
+            body_grow[count] = -1.0
+        elif _in_box(px, py, front + touch, rear + touch, half_width + touch):
+            body_grow[count] = mark_half
+        else:
+            body_grow[count] = touch
+        for w in range(wheels.shape[0]):
+            dx, dy = abs(px - wheels[w, 0]), abs(py - wheels[w, 1])
+            if dx <= mark_half and dy <= mark_half:
+                wheel_grow[count, w] = -1.0
+            elif dx <= touch and dy <= touch:
+                wheel_grow[count, w] = mark_half
+            else:
+                wheel_grow[count, w] = touch
+        count += 1
+    return near[:count], body_grow[:count], wheel_grow[:count]
+
+
+@compiled
+def _first_ground_contact_step(
+    points: FloatArray,
+    speed: float,
+    turn_rate: float,
+    step: float,
+    steps: int,
+    radius_bound: float,
+    body: FloatArray,
+    wheels: FloatArray,
+    mark_half: float,
+    margin: float,
+) -> int:
+    """The first time step at which a ground mark touches a wheel or the body; -1: none.
+
+    ``body`` holds the footprint's front, rear and half width; ``wheels`` the contact
+    points (n, 2) in base_link. Grazing marks (within the margin at t = 0) count only on
+    exact contact, as for obstacles; marks under the body at t = 0 are not checked against
+    it, nor marks already on a wheel against that wheel (module docstring).
+    """
+    front, rear, half_width = body[0], body[1], body[2]
+    n_wheels = wheels.shape[0]
+    near, body_grow, wheel_grow = _ground_margins(
+        points, radius_bound, body, wheels, mark_half, margin
+    )
+    count = near.size
+    for k in range(steps + 1):
+        x, y, theta = _pose_at(speed, turn_rate, step * k)
+        c, s = math.cos(theta), math.sin(theta)
+        for j in range(count):
+            dx, dy = points[near[j], 0] - x, points[near[j], 1] - y
+            along = c * dx + s * dy  # the mark in the moved vehicle's frame
+            across = -s * dx + c * dy
+            grow = body_grow[j]
+            if grow >= 0.0 and _in_box(along, across, front + grow, rear + grow, half_width + grow):
+                return k
+            for w in range(n_wheels):
+                half = wheel_grow[j, w]
+                if half >= 0.0 and (
+                    abs(along - wheels[w, 0]) <= half and abs(across - wheels[w, 1]) <= half
+                ):
+                    return k
+    return -1
 
 
 @compiled
@@ -138,15 +291,21 @@ def guarded_command(
     vehicle: VehicleParams,
     params: GuardParams,
     max_turn_rate: float,
+    ground: FloatArray | None = None,
 ) -> tuple[SteeringCommand, bool]:
     """The command if it is safe, else the nearest safe candidate (module docstring).
 
-    Returns the command to send and whether the guard changed it.
+    ``points``: obstacles, ``ground``: ground marks, both (n, 2) in base_link. Returns the
+    command to send and whether the guard changed it.
     """
     if command.speed == 0.0 and command.turn_rate == 0.0:
         return command, False
-    near = points[np.einsum("ij,ij->i", points, points) <= params.reach * params.reach]
-    if first_contact(near, command, vehicle, params) == float("inf"):
+    reach2 = params.reach * params.reach
+    near = points[np.einsum("ij,ij->i", points, points) <= reach2]
+    marks = None
+    if ground is not None and ground.size:
+        marks = ground[np.einsum("ij,ij->i", ground, ground) <= reach2]
+    if first_contact(near, command, vehicle, params, marks) == math.inf:
         return command, False
     turn_rates = np.linspace(-max_turn_rate, max_turn_rate, params.turn_candidates)
     candidates = [
@@ -157,7 +316,7 @@ def guarded_command(
     for candidate in candidates:
         if candidate.speed == 0.0 and candidate.turn_rate == 0.0:
             continue
-        if first_contact(near, candidate, vehicle, params) == float("inf"):
+        if first_contact(near, candidate, vehicle, params, marks) == math.inf:
             return candidate, True
     return SteeringCommand(0.0, 0.0), True
 
@@ -165,3 +324,6 @@ def guarded_command(
 def load_kernels() -> None:
     """Compile (or load from numba's cache) the sweep now, not in the first guarded cycle."""
     _first_contact_step(np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, 0.5, 0.5, 0.5, 0.05)
+    _first_ground_contact_step(
+        np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, np.ones(3), np.zeros((3, 2)), 0.03, 0.05
+    )

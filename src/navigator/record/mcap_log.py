@@ -7,8 +7,8 @@ robot's log. docs/logging.md lists the topics; :mod:`navigator.record.messages` 
 messages. In short:
 
 * ``/scan`` (``sensor_msgs/LaserScan``), ``/camera/<id>/image/compressed``
-  (``sensor_msgs/CompressedImage``, JPEG), ``/encoders``, ``/vision/histogram``: the
-  manager's inputs;
+  (``sensor_msgs/CompressedImage``, JPEG), ``/encoders``, ``/vision/histogram``,
+  ``/vision/grid`` (the evidence grid, for the manager's local map): the manager's inputs;
 * ``/navigator/decision``, ``/cmd_vel`` (``geometry_msgs/Twist``), ``/odom``
   (``nav_msgs/Odometry``, the manager's dead reckoning), ``/navigator/state``: what it made
   of them;
@@ -21,7 +21,8 @@ messages also hold each stamp as an exact float64 (:mod:`navigator.record.messag
 each decision the exact geometry of its scan, because ``sensor_msgs/LaserScan`` holds float32
 angles: replay must rebuild the scan bit for bit. Ranges are float32 in the message, which
 the simulator's whole-millimetre ranges survive exactly (a scan that does not is counted in
-the summary's ``inexact_scans``); ``inf`` (no return) is written as ``inf`` (REP-117).
+the summary's ``inexact_scans``); ``inf`` (no return) is written as ``inf`` and NaN (no
+valid reading) as NaN, as REP-117 has them.
 
 **Metadata.** A ``navigator`` metadata record, written first, holds the full config (JSON),
 the manager parameters, planner, mode, course, seed, the navigator version and whether the
@@ -68,7 +69,7 @@ from navigator.config import NavigatorConfig
 from navigator.manager import CycleResult, ManagerParams, RunState, Transition
 from navigator.record import messages
 from navigator.record.recorder import VisionSample
-from navigator.types import CameraFrame, EncoderReading, LaserScan, Pose2D
+from navigator.types import CameraFrame, EncoderReading, EvidenceGrid, LaserScan, Pose2D
 
 log = logging.getLogger("navigator.record")
 
@@ -79,16 +80,19 @@ SUMMARY_NAME = "navigator-summary"
 SCAN_TOPIC = "/scan"
 ENCODERS_TOPIC = "/encoders"
 VISION_TOPIC = "/vision/histogram"
+GRID_TOPIC = "/vision/grid"
 ODOM_TOPIC = "/odom"
 CMD_TOPIC = "/cmd_vel"
 DECISION_TOPIC = "/navigator/decision"
 STATE_TOPIC = "/navigator/state"
+RECOVERY_PREFIX = "recovery:"  # a state message of the recovery's phase, not a run state
 TRUTH_TOPIC = "/sim/ground_truth"
 
 TOPIC_TYPES: dict[str, str] = {
     SCAN_TOPIC: messages.LASER_SCAN,
     ENCODERS_TOPIC: messages.WHEEL_ENCODERS,
     VISION_TOPIC: messages.POLAR_HISTOGRAM,
+    GRID_TOPIC: messages.EVIDENCE_GRID,
     ODOM_TOPIC: messages.ODOMETRY,
     CMD_TOPIC: messages.TWIST,
     DECISION_TOPIC: messages.DECISION,
@@ -572,12 +576,14 @@ class McapRecorder:
         self._scan = self._topic(SCAN_TOPIC, messages.LASER_SCAN)
         self._encoders = self._topic(ENCODERS_TOPIC, messages.WHEEL_ENCODERS)
         self._vision = self._topic(VISION_TOPIC, messages.POLAR_HISTOGRAM)
+        self._grid = self._topic(GRID_TOPIC, messages.EVIDENCE_GRID)
         self._odom = self._topic(ODOM_TOPIC, messages.ODOMETRY)
         self._cmd = self._topic(CMD_TOPIC, messages.TWIST)
         self._decisions = self._topic(DECISION_TOPIC, messages.DECISION)
         self._states = self._topic(STATE_TOPIC, messages.RUN_STATE)
         self._truth = self._topic(TRUTH_TOPIC, messages.ODOMETRY)
         self._state = RunState.IDLE  # the manager's state as the log last told it
+        self._recovery = "navigate"  # the recovery's phase as the log last told it
         self._last_scan: LaserScan | None = None
         self._previous_scan_stamp: float | None = None
         self._frame_sets = 0
@@ -730,7 +736,7 @@ class McapRecorder:
 
     def _write_scan(self, now: float, scan: LaserScan) -> None:
         ranges = scan.ranges.astype(np.float32)
-        if not np.array_equal(ranges, scan.ranges):
+        if not np.array_equal(ranges, scan.ranges, equal_nan=True):  # NaN: no valid reading
             self.stats.inexact_scans += 1
         previous = self._previous_scan_stamp
         scan_time = scan.stamp - previous if previous is not None else 0.0
@@ -760,6 +766,11 @@ class McapRecorder:
         self._write(self._encoders, values, now)
 
     def _write_vision(self, now: float, sample: VisionSample) -> None:
+        grid = sample.grid
+        if grid is not None:
+            # Just before its histogram, at the same log time: the reader joins the two into
+            # one event (mcap_read.run_events). ~1.5 kB a grid once compressed (docs/logging.md).
+            self._write(self._grid, grid_values(grid), now)
         histogram = sample.histogram
         values = (
             *header(sample.stamp, BASE_FRAME),
@@ -793,6 +804,19 @@ class McapRecorder:
         if cycle.state != self._state:
             # The loop did not tell (on_transition): the first cycle in the new state does.
             self._state_message(cycle.stamp, self._state, cycle.state, "seen at this cycle")
+        if cycle.recovery != self._recovery:
+            # A recovery phase is logged as a state of its own, "recovery:<phase>", with the
+            # cycle's note as the reason (docs/logging.md); it is not a run state.
+            before, after = self._recovery, str(cycle.recovery)
+            values = (
+                *header(cycle.stamp, BASE_FRAME),
+                cycle.stamp,
+                f"{RECOVERY_PREFIX}{before}",
+                f"{RECOVERY_PREFIX}{after}",
+                cycle.note,
+            )
+            self._write(self._states, values, cycle.stamp)
+            self._recovery = after
         now = cycle.stamp
         self._write(self._decisions, self._decision(cycle), now)
         command = cycle.command
@@ -899,4 +923,21 @@ def odometry_values(stamp: float, pose: Pose2D, speed: float, frame: str) -> tup
         0.0,
         0.0,
         _COVARIANCE,
+    )
+
+
+def grid_values(grid: EvidenceGrid) -> tuple[Any, ...]:
+    """``navigator_msgs/EvidenceGrid`` values: the geometry, then each array row after row."""
+    geometry = grid.geometry
+    return (
+        *header(grid.stamp, BASE_FRAME),
+        grid.stamp,
+        geometry.rows,
+        geometry.cols,
+        geometry.cell_size,
+        geometry.x_max,
+        geometry.y_max,
+        grid.evidence.ravel(),  # C order, as the message says: a view, no copy
+        grid.coverage.ravel(),
+        grid.seen.ravel(),
     )

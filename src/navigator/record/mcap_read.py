@@ -49,7 +49,9 @@ from navigator.planning.base import Alley
 from navigator.record import mcap_log, messages
 from navigator.types import (
     EncoderReading,
+    EvidenceGrid,
     FloatArray,
+    GridGeometry,
     LaserScan,
     PolarHistogram,
     SteeringCommand,
@@ -689,11 +691,16 @@ class EncodersEvent:
 
 @dataclass(frozen=True, slots=True)
 class VisionEvent:
-    """A vision result reached the manager (``histogram`` None: no camera was usable)."""
+    """A vision result reached the manager (``histogram`` None: no camera was usable).
+
+    ``grid`` is the evidence grid it was given with it; None as well in a log written before
+    ``/vision/grid`` was (docs/logging.md).
+    """
 
     now: float
     stamp: float
     histogram: PolarHistogram | None
+    grid: EvidenceGrid | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -760,6 +767,7 @@ Event = EncodersEvent | VisionEvent | ScanEvent | StateEvent | CycleEvent
 
 RUN_TOPICS = (
     mcap_log.ENCODERS_TOPIC,
+    mcap_log.GRID_TOPIC,
     mcap_log.VISION_TOPIC,
     mcap_log.SCAN_TOPIC,
     mcap_log.STATE_TOPIC,
@@ -772,9 +780,12 @@ def run_events(log_file: McapLog) -> Iterator[Event]:
 
     A scan is held back until its cycle's decision, whose exact stamp and geometry replace
     the float32 values of ``sensor_msgs/LaserScan``; a scan no decision follows comes as it
-    is (``exact`` False).
+    is (``exact`` False). A grid is written just before its histogram, at the same log time,
+    and joins its :class:`VisionEvent`; one that no such histogram follows (the rest of its
+    chunk lost) is dropped.
     """
     pending: ScanEvent | None = None
+    grid: tuple[int, EvidenceGrid] | None = None  # (log time, grid) awaiting its histogram
     for raw in log_file.messages(RUN_TOPICS):
         message = log_file.decode(raw)
         now = raw.log_time / _NS
@@ -784,8 +795,12 @@ def run_events(log_file: McapLog) -> Iterator[Event]:
                 now,
                 EncoderReading(message.stamp, int(message.left_ticks), int(message.right_ticks)),
             )
+        elif topic == mcap_log.GRID_TOPIC:
+            grid = (raw.log_time, grid_from_message(message))  # not an event of its own
         elif topic == mcap_log.VISION_TOPIC:
-            yield VisionEvent(now, message.stamp, histogram_from_message(message))
+            joined = grid[1] if grid is not None and grid[0] == raw.log_time else None
+            grid = None
+            yield VisionEvent(now, message.stamp, histogram_from_message(message), joined)
         elif topic == mcap_log.SCAN_TOPIC:
             if pending is not None:
                 yield pending
@@ -822,6 +837,25 @@ def histogram_from_message(message: Any) -> PolarHistogram | None:  # noqa: ANN4
     if not message.valid:
         return None
     return PolarHistogram(np.asarray(message.centres), np.asarray(message.values))
+
+
+def grid_from_message(message: Any) -> EvidenceGrid:  # noqa: ANN401 -- rosbags message
+    """A ``navigator_msgs/EvidenceGrid`` as a value, its arrays bit for bit.
+
+    Raises:
+        ValueError: a geometry or arrays that do not make a grid (EvidenceGrid's checks).
+    """
+    geometry = GridGeometry(
+        int(message.rows), int(message.cols), message.cell_size, message.x_max, message.y_max
+    )
+    shape = geometry.shape
+    return EvidenceGrid(
+        geometry,
+        np.asarray(message.evidence, dtype=np.float32).reshape(shape),
+        np.asarray(message.coverage, dtype=np.float32).reshape(shape),
+        np.asarray(message.seen, dtype=np.bool_).reshape(shape),
+        message.stamp,
+    )
 
 
 def cycle_from_message(message: Any) -> LoggedCycle:  # noqa: ANN401 -- rosbags message
@@ -874,9 +908,11 @@ def cycle_from_message(message: Any) -> LoggedCycle:  # noqa: ANN401 -- rosbags 
 def scan_from_message(message: Any) -> LaserScan:  # noqa: ANN401 -- rosbags message
     """A ``sensor_msgs/LaserScan`` as a :class:`~navigator.types.LaserScan` (REP-117 edge).
 
-    NaN, -inf and negative ranges (errors, "too close") become ``inf`` (no usable return),
-    as does anything at or beyond ``range_max``; a scan whose angles decrease is turned
-    round so that they increase.
+    Ranges as :class:`~navigator.types.LaserScan` holds them: anything at or beyond
+    ``range_max`` is a no-return (``inf``); NaN, ``-inf`` ("too close"), negative values
+    and values below ``range_min`` are no valid reading (NaN), never free space. A 0 at
+    ``range_min`` 0 stays a return (unlike in scan files): a logged scan must replay bit
+    for bit. A scan whose angles decrease is turned round so that they increase.
 
     Raises:
         ValueError: the geometry is unusable (a zero or non-finite increment, bad limits).
@@ -889,8 +925,9 @@ def scan_from_message(message: Any) -> LaserScan:  # noqa: ANN401 -- rosbags mes
     if ranges.size == 0:
         msg = "the scan has no ranges"
         raise ValueError(msg)
-    unusable = ~(ranges >= 0.0) | (ranges >= range_max)  # NaN compares False
-    ranges[unusable] = math.inf
+    with np.errstate(invalid="ignore"):  # NaN compares False, quietly
+        ranges[ranges >= range_max] = math.inf
+        ranges[~(ranges >= range_min)] = math.nan
     if increment < 0.0:
         angle_min += (ranges.size - 1) * increment
         increment = -increment

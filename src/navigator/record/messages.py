@@ -9,6 +9,8 @@ and documented by its comments:
 * ``navigator_msgs/msg/WheelEncoders``: the cumulative counts of both drive wheels;
 * ``navigator_msgs/msg/PolarHistogram``: a polar obstacle-density histogram (the vision
   histogram the manager was given);
+* ``navigator_msgs/msg/EvidenceGrid``: the ground evidence grid of one vision cycle (the
+  grid the manager was given, for its local map), its geometry and per-cell arrays;
 * ``navigator_msgs/msg/Decision``: one navigation cycle: the command, the state, the ages
   of the data fused, the laser, vision and fused histograms, the planner's passability
   stages and the chosen alley;
@@ -85,6 +87,7 @@ STANDARD: dict[str, str] = {
 
 WHEEL_ENCODERS = "navigator_msgs/msg/WheelEncoders"
 POLAR_HISTOGRAM = "navigator_msgs/msg/PolarHistogram"
+EVIDENCE_GRID = "navigator_msgs/msg/EvidenceGrid"
 ALLEY = "navigator_msgs/msg/Alley"
 DECISION = "navigator_msgs/msg/Decision"
 RUN_STATE = "navigator_msgs/msg/RunState"
@@ -112,6 +115,24 @@ bool valid                 # false: no histogram (vision: no camera usable); arr
 float64 sector_width       # [rad] angle each sector covers (sectors may overlap)
 float64[] centres          # [rad]
 float64[] values           # POD, >= 0; higher is a closer obstacle
+""",
+    EVIDENCE_GRID: """\
+# The ground evidence grid of one vision cycle (paper, section 3.4), as the Navigation
+# Manager was given it (navigator.types.EvidenceGrid), in base_link, stored as a top-down
+# image: row 0 is the farthest strip (largest x), column 0 the leftmost (largest y); cell
+# (r, c) covers x in [x_max - (r + 1) cell_size, x_max - r cell_size], y likewise from
+# y_max. Each array holds rows * cols cells, row after row (default grid: 90 x 168 cells
+# of 0.06 m). A cell not seen is UNKNOWN, not free: its evidence 0 says nothing.
+std_msgs/Header header     # stamp: the grid's (its latest frame's); frame_id: base_link
+float64 stamp              # the same instant [s] on the run clock, exactly
+uint32 rows
+uint32 cols
+float64 cell_size          # [m] side of a (square) cell
+float64 x_max              # [m] far edge of row 0
+float64 y_max              # [m] left edge of column 0
+float32[] evidence         # in [0, 1]: fraction of the cell's ground seen as line or obstacle
+float32[] coverage         # in [0, 1]: fraction of the cell's ground any usable camera saw
+bool[] seen                # the cell counts as observed
 """,
     ALLEY: """\
 # A run of sectors start..end (inclusive) that the planner considered (paper, section 4.3).

@@ -17,7 +17,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
-from navigator.types import CameraFrame, EncoderReading, LaserScan, PolarHistogram, Pose2D
+from navigator.types import (
+    CameraFrame,
+    EncoderReading,
+    EvidenceGrid,
+    LaserScan,
+    PolarHistogram,
+    Pose2D,
+)
 
 if TYPE_CHECKING:
     from navigator.manager import CycleResult, NavigationManager
@@ -36,6 +43,17 @@ class VisionSample:
     frames: tuple[CameraFrame, ...]
     histogram: PolarHistogram | None
     output: VisionOutput | None  # the grid and camera reports, for live views and figures
+
+    @property
+    def grid(self) -> EvidenceGrid | None:
+        """The evidence grid the manager is given: None when it gets no histogram either.
+
+        A grid of a cycle with no usable camera holds nothing seen; the manager is told
+        "no camera" (None) instead, for its map as for its histogram.
+        """
+        if self.output is None or self.histogram is None:
+            return None
+        return self.output.result.grid
 
 
 class RunRecorder(Protocol):
@@ -111,7 +129,7 @@ class ManagerFeed:
 
     def vision(self, now: float, sample: VisionSample) -> None:
         """A vision result arrived."""
-        self.manager.on_vision(sample.stamp, sample.histogram)
+        self.manager.on_vision(sample.stamp, sample.histogram, sample.grid)
         for recorder in self.recorders:
             recorder.on_vision(now, sample)
 

@@ -3,8 +3,9 @@
 **Navigator logs.** :func:`replay_log` rebuilds the run's Navigation Manager from the
 log's metadata (config, planner, manager parameters, mode, whether it expected cameras)
 and feeds it the logged events in the order it first received them
-(:func:`~navigator.record.mcap_read.run_events`): encoder counts, vision histograms (the
-logged histogram, exactly: the JPEG images are lossy and are not used), each scan followed
+(:func:`~navigator.record.mcap_read.run_events`): encoder counts, vision histograms and
+their evidence grids (as logged, exactly: the JPEG images are lossy and are not used; a log
+without ``/vision/grid``, written before it was, gives no grids), each scan followed
 by the cycle it triggered, and the run-state changes. Every cycle's command is compared
 with the logged one by exact float equality. The manager is deterministic and the log holds
 every input exactly, so a log of this simulator replayed with its own parameters matches
@@ -216,13 +217,14 @@ def replay_events(
             if histogram is not None and not checked_layout:
                 _check_layout(histogram, layout, source)
                 checked_layout = True
-            manager.on_vision(event.stamp, histogram)
+            manager.on_vision(event.stamp, histogram, event.grid)
             now = event.now
         elif isinstance(event, ScanEvent):
             manager.on_scan(event.scan)
             now = event.now
         elif isinstance(event, StateEvent):
-            _change_state(manager, event, source)
+            if not event.after.startswith(mcap_log.RECOVERY_PREFIX):  # the manager's own
+                _change_state(manager, event, source)
             now = event.stamp
         else:
             logged = event.cycle
@@ -441,15 +443,16 @@ def wrap_scan(scan: LaserScan) -> LaserScan:
 
     A scan within that range is returned as it is. Otherwise the beams are re-indexed on
     the scan's own increment, starting at the smallest wrapped angle; beams that land on one
-    index keep the nearest range, indices no beam lands on are no returns.
+    index keep the nearest range (a valid reading over NaN), indices no beam lands on are
+    no valid reading (NaN: unknown, not free).
     """
     if scan.angle_min >= -math.pi and scan.angle_max < math.pi:
         return scan
     angles = np.mod(scan.angles() + math.pi, 2.0 * math.pi) - math.pi
     start = float(angles.min())
     index = np.rint((angles - start) / scan.angle_increment).astype(np.intp)
-    ranges = np.full(int(index.max()) + 1, math.inf)
-    np.minimum.at(ranges, index, scan.ranges)
+    ranges = np.full(int(index.max()) + 1, math.nan)
+    np.fmin.at(ranges, index, scan.ranges)  # fmin: NaN only where every beam is NaN
     return LaserScan(
         angle_min=start,
         angle_increment=scan.angle_increment,
@@ -487,15 +490,15 @@ def replay_scans(
     decisions: list[ScanDecision] = []
     for n, scan in enumerate(iter_scans(path, topic, keep)):
         wrapped = wrap_scan(scan)
-        result = pipeline.decide(wrapped).result
+        decision = pipeline.decide(wrapped)  # the planner's command under the caps
         decisions.append(
             ScanDecision(
                 scan.stamp,
                 scan.ranges.size,
-                result.command,
-                result.heading,
-                result.chosen is None,
-                result.reason,
+                decision.command,
+                decision.result.heading,
+                decision.result.chosen is None,
+                decision.reason,
             )
         )
         if progress is not None and n % 200 == 0:

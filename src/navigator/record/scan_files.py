@@ -1,10 +1,18 @@
 """Laser scans from files: JSON (ROS ``sensor_msgs/LaserScan`` layout) and CARMEN logs.
 
-This is the file edge of the stack: whatever no-return convention a file uses (JSON
-``null``, NaN, ``+Infinity``, a value at or above the maximum range, a sensor's magic
-constant such as 81.91 m) becomes ``inf`` here, so :class:`~navigator.types.LaserScan`
-only ever holds finite ranges or ``inf``. Angles come out in REP-103 (0 ahead, left
-positive, radians).
+This is the file edge of the stack. Ranges come out as :class:`~navigator.types.LaserScan`
+holds them (REP-117): a finite return, ``inf`` for "no return" (``+Infinity``, a value at
+or above the maximum range, a sensor's magic constant such as 81.91 m), NaN for "no valid
+reading" (``NaN``, JSON ``null``, ``-Infinity``, 0, a value below the minimum range).
+Angles come out in REP-103 (0 ahead, left positive, radians).
+
+JSON ``null`` is read as NaN, not as a no-return: JSON has no NaN or infinity, so the
+tools that export ROS ``LaserScan`` messages to strict JSON (rosbridge's and JavaScript's
+``JSON.stringify`` among them) write NaN as ``null``, and some write ``inf`` as ``null``
+too. A ``null`` may thus be an invalid reading, and a reading that may be invalid must not
+be taken as free space (REP-117's distinction between the two is the point of keeping it).
+The writer therefore writes NaN as ``null`` and a no-return as the number ``range_max``,
+which every reader of this layout takes as a no-return.
 
 Every problem with a file raises :class:`ScanFileError` (a ``ValueError``) whose message
 starts with the file path and names what was wrong and where: the key and index for JSON
@@ -96,7 +104,9 @@ _ROBOTLASER1_POSE_COUNT = _ROBOTLASER1_TRAILING.index("ipc_timestamp")
 _JSON_REQUIRED = ("angle_min", "angle_increment", "range_min", "range_max", "ranges")
 _JSON_OPTIONAL = ("angle_max", "stamp", "header", "time_increment", "scan_time", "intensities")
 _JSON_KNOWN = _JSON_REQUIRED + _JSON_OPTIONAL
-_NO_RETURN_HINT = "no return is null, NaN, +Infinity or a value >= range_max"
+_NO_RETURN_HINT = (
+    "no return is +Infinity or a value >= range_max; no valid reading is null, NaN or -Infinity"
+)
 
 
 class ScanFileError(ValueError):
@@ -113,8 +123,10 @@ def load_scan_json(path: StrPath) -> LaserScan:
     Required keys: ``angle_min``, ``angle_increment``, ``range_min``, ``range_max`` and
     ``ranges``. Optional: ``angle_max`` (checked against the count), ``stamp`` [s];
     ``header``, ``time_increment``, ``scan_time`` and ``intensities`` are allowed and
-    ignored. A range that is ``null``, NaN, ``+Infinity`` or >= ``range_max`` is a no-return
-    and becomes ``inf``; a range below ``range_min`` (but >= 0) is kept as it is.
+    ignored. A range ``+Infinity`` or >= ``range_max`` is a no-return and becomes ``inf``;
+    ``null``, ``NaN``, ``-Infinity`` (REP-117: too close), 0 and a range below
+    ``range_min`` are no valid reading and become NaN (module docstring: why ``null`` is
+    not a no-return). A finite negative range is an error.
 
     Args:
         path: The JSON file.
@@ -197,7 +209,7 @@ def scan_from_json_dict(data: Mapping[str, Any], source: str = "<json>") -> Lase
             "need range_min < range_max"
         )
         raise ScanFileError(msg)
-    ranges = _json_ranges(source, data["ranges"], range_max)
+    ranges = _json_ranges(source, data["ranges"], range_min, range_max)
     if "angle_max" in data:
         angle_max = _json_finite(source, data, "angle_max")
         last = angle_min + (ranges.size - 1) * angle_increment
@@ -222,9 +234,10 @@ def scan_from_json_dict(data: Mapping[str, Any], source: str = "<json>") -> Lase
 def scan_to_json_dict(scan: LaserScan) -> dict[str, Any]:
     """The JSON object for a scan, in the layout :func:`scan_from_json_dict` reads.
 
-    No-returns are written as ``null``: ``inf`` and also any finite range >= ``range_max``,
-    which a reader takes as no-return anyway, so the file says what it will be read as.
-    Loading the result gives back an equal scan for every scan a loader produced.
+    Invalid readings (NaN, 0, below ``range_min``) are written as ``null``, no-returns
+    (``inf``, any range >= ``range_max``) as ``range_max``: the file says what it will be
+    read as (module docstring), in strict JSON. Loading the result gives back an equal scan
+    for every scan a loader produced.
 
     Args:
         scan: The scan.
@@ -232,8 +245,15 @@ def scan_to_json_dict(scan: LaserScan) -> dict[str, Any]:
     Returns:
         A dict of plain Python floats, lists and ``None`` (``json.dumps`` ready, no NaN).
     """
-    values = scan.ranges.tolist()
-    no_return = (~(scan.ranges < scan.range_max)).tolist()
+    ranges = scan.ranges
+    with np.errstate(invalid="ignore"):
+        invalid = (np.isnan(ranges) | (ranges < scan.range_min) | (ranges == 0.0)).tolist()
+        no_return = (ranges >= scan.range_max).tolist()
+    range_max = float(scan.range_max)
+    values = [
+        None if bad else range_max if gone else value
+        for value, bad, gone in zip(ranges.tolist(), invalid, no_return, strict=True)
+    ]
     return {
         "angle_min": float(scan.angle_min),
         "angle_max": float(scan.angle_max),
@@ -241,7 +261,7 @@ def scan_to_json_dict(scan: LaserScan) -> dict[str, Any]:
         "range_min": float(scan.range_min),
         "range_max": float(scan.range_max),
         "stamp": float(scan.stamp),
-        "ranges": [None if gone else value for value, gone in zip(values, no_return, strict=True)],
+        "ranges": values,
     }
 
 
@@ -307,7 +327,7 @@ def _json_finite(source: str, data: Mapping[str, Any], key: str) -> float:
     return number
 
 
-def _json_ranges(source: str, raw: object, range_max: float) -> FloatArray:
+def _json_ranges(source: str, raw: object, range_min: float, range_max: float) -> FloatArray:
     if not isinstance(raw, list):
         msg = f"{source}: ranges: expected an array of numbers, got {_json_kind(raw)}"
         raise ScanFileError(msg)
@@ -329,13 +349,23 @@ def _json_ranges(source: str, raw: object, range_max: float) -> FloatArray:
         i = next(i for i, value in enumerate(raw) if isinstance(value, int) and _too_big(value))
         msg = f"{source}: ranges[{i}]: integer too large for a float"
         raise ScanFileError(msg) from None
-    negative = np.flatnonzero(ranges < 0.0)
+    negative = np.flatnonzero((ranges < 0.0) & (ranges > -math.inf))
     if negative.size:
         i = int(negative[0])
-        shown = "-Infinity" if ranges[i] == -math.inf else repr(raw[i])
-        msg = f"{source}: ranges[{i}] = {shown}: a range cannot be negative ({_NO_RETURN_HINT})"
+        msg = f"{source}: ranges[{i}] = {raw[i]!r}: a range cannot be negative ({_NO_RETURN_HINT})"
         raise ScanFileError(msg)
-    ranges[np.isnan(ranges) | (ranges >= range_max)] = math.inf
+    return _rep117_ranges(ranges, range_min, range_max)
+
+
+def _rep117_ranges(ranges: FloatArray, range_min: float, range_max: float) -> FloatArray:
+    """``ranges`` (no finite negative value) in place as REP-117 has them (module docstring).
+
+    ``inf``: no return (>= ``range_max``); NaN: no valid reading (NaN, ``-inf``, 0, below
+    ``range_min``).
+    """
+    with np.errstate(invalid="ignore"):  # NaN compares False, quietly
+        ranges[ranges >= range_max] = math.inf
+        ranges[(ranges < range_min) | (ranges == 0.0)] = math.nan
     return ranges
 
 
@@ -373,7 +403,8 @@ def iter_carmen_scans(path: StrPath) -> Iterator[LaserScan]:
     (180, 360 beams stop one step short). Their range limit is the last
     ``PARAM robot_front_laser_max`` seen, else :data:`FLASER_DEFAULT_RANGE_MAX`.
     ``ROBOTLASER1`` lines carry ``start_angle``, ``angular_res`` and ``max_range``
-    themselves. Readings >= the range limit are no-returns (``inf``); ``stamp`` is the
+    themselves. Readings >= the range limit are no-returns (``inf``), readings of 0 no valid
+    reading (NaN; no real log shipped here has one); ``stamp`` is the
     ``ipc_timestamp`` field where it parses as a finite number, else 0.
 
     Args:
@@ -680,8 +711,7 @@ def _ranges(
     if negative.size:
         i = int(negative[0])
         raise error(f"ranges[{i}] = {tokens[start + i]}: a range cannot be negative")
-    ranges[ranges >= range_max] = math.inf
-    return ranges
+    return _rep117_ranges(ranges, 0.0, range_max)
 
 
 def _stamp(token: str) -> float:

@@ -23,6 +23,10 @@ Invariants of a generated course (each is tested on many seeds):
   ``follow_distance`` behind it passes the goal before the leader stops (it would otherwise
   stop short of the goal and be judged stuck), and the judge ends the run ``finished``
   there, while the leader still drives on.
+- a trap course's traps (a U of barrels, a barrel wall with an offset gap, a dead end with
+  a side exit; see :class:`TrapGenerator`) stand on straights, ``trap_approach`` of clear
+  lane before each and ``trap_exit`` after; the group rule above becomes: a straight
+  corridor ``required_gap`` wide runs past or through the whole of each trap.
 
 The same kind, seed and parameters give the same course, bit for bit: all randomness comes
 from one ``numpy.random.default_rng(seed)``, drawn in a fixed order.
@@ -34,12 +38,21 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 
 from navigator.registry import Registry
-from navigator.sim.course import Barrel, Box, Course, Leader, Obstacle, Pothole, Rectangle
+from navigator.sim.course import (
+    Barrel,
+    Box,
+    Course,
+    Leader,
+    Obstacle,
+    Pothole,
+    Rectangle,
+    Wall,
+)
 from navigator.sim.shapes import RouteTrack
 from navigator.types import FloatArray, Pose2D
 
@@ -94,6 +107,19 @@ class GeneratorParams:
     goal_tolerance: float = 1.0
     min_mean_speed: float = 0.5  # [m/s] time limit = max(min_time_limit, length / this)
     min_time_limit: float = 120.0  # [s]
+    # The trap kind: each trap sits on a straight, trap_approach of clear lane before it.
+    trap_approach: float = 8.0  # [m] the LMS-200's 8 m reach: it sees the whole trap
+    trap_exit: float = 4.0  # [m] straight after a trap, before the next curve
+    trap_u_fraction: float = 0.4  # share of traps that are a U of barrels
+    trap_wall_fraction: float = 0.3  # a barrel wall with an offset gap; the rest: dead ends
+    trap_min_barrel_gap: float = 0.05  # [m] between neighbouring barrels of a trap
+    trap_max_barrel_gap: float = 0.25
+    trap_way_extra: float = 0.3  # [m] the way past a trap is required_gap + [0, this] wide
+    trap_min_offset: float = 0.2  # [m] an offset gap's near edge, past the centreline
+    trap_min_return: float = 1.5  # [m] a dead end's return wall, along the lane
+    trap_max_return: float = 3.0
+    wall_thickness: float = 0.1
+    wall_height: float = 1.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -125,6 +151,22 @@ class GeneratorParams:
             # is at or past the goal, a leader course could never be finished.
             (self.leader_overrun >= self.follow_distance, "leader_overrun >= follow_distance"),
             (self.min_mean_speed > 0.0, "min_mean_speed > 0"),
+            (
+                self.trap_u_fraction + self.trap_wall_fraction <= 1.0,
+                "trap_u_fraction + trap_wall_fraction <= 1",
+            ),
+            (
+                0.0 < self.trap_min_barrel_gap <= self.trap_max_barrel_gap,
+                "0 < trap_min_barrel_gap <= trap_max_barrel_gap",
+            ),
+            (
+                self.trap_min_return <= self.trap_max_return,
+                "trap_min_return <= trap_max_return",
+            ),
+            (
+                self.wall_thickness > 0.0 and self.wall_height > 0.0,
+                "wall_thickness, wall_height > 0",
+            ),
         )
         for ok, rule in checks:
             if not ok:
@@ -334,32 +376,47 @@ class CourseGenerator(Protocol):
 GENERATORS: Registry[CourseGenerator] = Registry("course generator")
 
 
+def random_piece(rng: np.random.Generator, params: GeneratorParams, heading: float) -> Piece:
+    """A random straight or arc that keeps the heading within +-``max_heading_deg``.
+
+    ``heading`` [rad] is the heading at the piece's start, relative to the start heading.
+    Five draws from ``rng``, always in this order.
+    """
+    bound = math.radians(params.max_heading_deg)
+    kind = rng.random()
+    radius = rng.uniform(params.min_radius, params.max_radius)
+    turn = math.radians(rng.uniform(params.min_turn_deg, params.max_turn_deg))
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    straight = rng.uniform(params.min_straight, params.max_straight)
+    if kind < params.straight_fraction:
+        return Piece(straight)
+    if abs(heading + sign * turn) > bound:
+        sign = -sign
+    if abs(heading + sign * turn) > bound:
+        turn = bound - sign * heading
+    return Piece(radius * turn, sign / radius) if turn > 1e-6 else Piece(straight)
+
+
 def random_pieces(rng: np.random.Generator, params: GeneratorParams, length: float) -> list[Piece]:
     """A lead-in straight, then random straights and arcs, cut to ``length`` in total."""
-    bound = math.radians(params.max_heading_deg)
     pieces = [Piece(min(params.lead_in, length))]
-    total = pieces[0].length
-    heading = 0.0
+    _fill_pieces(rng, params, pieces, length)
+    return pieces
+
+
+def _fill_pieces(
+    rng: np.random.Generator, params: GeneratorParams, pieces: list[Piece], length: float
+) -> None:
+    """Append random pieces to ``pieces`` until they are ``length`` long; cut the last."""
+    total = sum(p.length for p in pieces)
+    heading = sum(p.curvature * p.length for p in pieces)
     while total < length - 1e-9:
-        kind = rng.random()
-        radius = rng.uniform(params.min_radius, params.max_radius)
-        turn = math.radians(rng.uniform(params.min_turn_deg, params.max_turn_deg))
-        sign = 1.0 if rng.random() < 0.5 else -1.0
-        straight = rng.uniform(params.min_straight, params.max_straight)
-        if kind < params.straight_fraction:
-            piece = Piece(straight)
-        else:
-            if abs(heading + sign * turn) > bound:
-                sign = -sign
-            if abs(heading + sign * turn) > bound:
-                turn = bound - sign * heading
-            piece = Piece(radius * turn, sign / radius) if turn > 1e-6 else Piece(straight)
+        piece = random_piece(rng, params, heading)
         if total + piece.length > length:
             piece = Piece(length - total, piece.curvature)
         heading += piece.curvature * piece.length
         pieces.append(piece)
         total += piece.length
-    return pieces
 
 
 def _time_limit(params: GeneratorParams, length: float) -> float:
@@ -559,9 +616,291 @@ class LeaderGenerator:
         )
 
 
+# --- traps ------------------------------------------------------------------------------
+
+# A trap's barrels and walls keep this far from the paint's inner edge: inside the lane, off
+# the paint (a barrel row's last slit, under a barrel and a gap wide, still stops the body).
+_PAINT_CLEARANCE = 0.05
+# Coordinates are rounded to 1 um: a way past a trap drawn this much wider than the gap the
+# generator checks stays wide enough after rounding.
+_WAY_MARGIN = 1e-4
+# A U's back row is this many barrel spacings wide between its corner barrels; each arm is
+# one of these many spacings long.
+_U_BACK_SPACINGS = 3
+_U_ARM_SPACINGS = (2, 3)
+
+TrapKind = Literal["u", "wall", "dead-end"]
+
+
+@dataclass(frozen=True, slots=True)
+class LaneFrame:
+    """A straight stretch of lane, in lane coordinates.
+
+    ``along`` [m] from ``origin`` towards ``heading`` [rad], ``lateral`` [m] to its left.
+    """
+
+    origin: tuple[float, float]
+    heading: float
+
+    def world_from_lane(self, along: float, lateral: float) -> tuple[float, float]:
+        """The world point ``along`` ahead of the origin and ``lateral`` to the left."""
+        c, s = math.cos(self.heading), math.sin(self.heading)
+        x, y = self.origin
+        return _r(x + along * c - lateral * s), _r(y + along * s + lateral * c)
+
+
+def u_of_barrels(
+    frame: LaneFrame,
+    *,
+    centre: float,
+    spacing: float,
+    arm_spacings: int,
+    back_spacings: int = _U_BACK_SPACINGS,
+    radius: float = 0.30,
+    height: float = 0.95,
+) -> list[Barrel]:
+    """A U of barrels open towards the start: the mouth at ``along = 0``, the back beyond.
+
+    Neighbouring barrels' centres are ``spacing`` apart. The corner barrels are
+    ``back_spacings * spacing`` apart across the lane, centred on ``lateral = centre``, and
+    each arm runs ``arm_spacings * spacing`` from the corner back towards the mouth, its
+    last barrel's surface on the mouth line. So the inside is ``back_spacings * spacing -
+    2 radius`` wide and ``arm_spacings * spacing`` deep (mouth to the back row's surface),
+    the outside ``back_spacings * spacing + 2 radius`` wide and ``arm_spacings * spacing +
+    2 radius`` deep. Listed around the U: one arm mouth to corner, the back, the other arm.
+    """
+    if spacing <= 2 * radius:
+        msg = f"u_of_barrels: spacing must be > 2 radius (barrels apart), got {spacing!r}"
+        raise ValueError(msg)
+    half = back_spacings * spacing / 2
+    back = radius + arm_spacings * spacing
+    cells = [(radius + j * spacing, centre - half) for j in range(arm_spacings + 1)]
+    cells += [(back, centre - half + k * spacing) for k in range(1, back_spacings)]
+    cells += [(radius + j * spacing, centre + half) for j in range(arm_spacings, -1, -1)]
+    return [Barrel(*frame.world_from_lane(a, u), radius, height) for a, u in cells]
+
+
+def barrel_row(
+    frame: LaneFrame,
+    along: float,
+    start: float,
+    stop: float,
+    spacing: float,
+    radius: float = 0.30,
+    height: float = 0.95,
+) -> list[Barrel]:
+    """Barrels across the lane at ``along``, from ``lateral = start`` towards ``stop``.
+
+    The first barrel's surface touches ``start``; the next follow every ``spacing`` while a
+    whole barrel still fits before ``stop``. The slit left at ``stop`` is narrower than
+    ``spacing``.
+    """
+    direction = 1.0 if stop >= start else -1.0
+    reach = abs(stop - start)
+    count = math.floor((reach - 2 * radius) / spacing + 1e-9) + 1 if reach >= 2 * radius else 0
+    return [
+        Barrel(
+            *frame.world_from_lane(along, start + direction * (radius + j * spacing)),
+            radius,
+            height,
+        )
+        for j in range(count)
+    ]
+
+
+@dataclass(frozen=True, slots=True)
+class _TrapDraw:
+    """One trap's random choices (seven draws, always all of them, in this order)."""
+
+    kind: TrapKind
+    side: float  # +1: the way past (or through) is on the left of the lane; -1: the right
+    spacing: float  # [m] between neighbouring barrels' centres
+    way: float  # [m] width of the way past: beside the U, through the gap, the side exit
+    arm_spacings: int  # a U's arm length, in spacings
+    offset_fraction: float  # where an offset gap lies in its feasible range, 0..1
+    return_length: float  # [m] a dead end's return wall
+    depth: float  # [m] along the lane, from the trap's near edge to its far edge
+
+
+def _draw_trap(rng: np.random.Generator, params: GeneratorParams) -> _TrapDraw:
+    kind_draw = rng.random()
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    spacing = 2 * params.barrel_radius + rng.uniform(
+        params.trap_min_barrel_gap, params.trap_max_barrel_gap
+    )
+    way = params.required_gap + _GAP_SLACK + _WAY_MARGIN + rng.uniform(0.0, params.trap_way_extra)
+    arm_spacings = int(rng.choice(_U_ARM_SPACINGS))
+    offset_fraction = rng.random()
+    return_length = rng.uniform(params.trap_min_return, params.trap_max_return)
+    kind: TrapKind
+    if kind_draw < params.trap_u_fraction:
+        kind, depth = "u", arm_spacings * spacing + 2 * params.barrel_radius
+    elif kind_draw < params.trap_u_fraction + params.trap_wall_fraction:
+        kind, depth = "wall", 2 * params.barrel_radius
+    else:
+        kind, depth = "dead-end", return_length + params.wall_thickness
+    return _TrapDraw(kind, side, spacing, way, arm_spacings, offset_fraction, return_length, depth)
+
+
+def _inner_half_width(params: GeneratorParams) -> float:
+    """From the centreline to the paint's inner edge [m]."""
+    return params.lane_width / 2 - params.line_width / 2
+
+
+def _check_trap_params(params: GeneratorParams) -> None:
+    """Refuse parameters with which some trap could not leave its way past in the lane."""
+    r = params.barrel_radius
+    widest_way = params.required_gap + _GAP_SLACK + _WAY_MARGIN + params.trap_way_extra
+    widest_u = _U_BACK_SPACINGS * (2 * r + params.trap_max_barrel_gap) + 2 * r
+    # The U and its way side by side; the offset gap, barrels on both sides, its near edge
+    # trap_min_offset past the centreline; a dead end's exit beside its return wall.
+    needed = max(
+        widest_u + widest_way + _PAINT_CLEARANCE,
+        2 * (params.trap_min_offset + widest_way + 2 * r + _PAINT_CLEARANCE),
+        2 * (widest_way + params.wall_thickness + _PAINT_CLEARANCE),
+    )
+    inner = 2 * _inner_half_width(params)
+    if inner < needed:
+        msg = (
+            f"GeneratorParams: the trap kind needs lane_width - line_width >= {needed:.3f} "
+            f"for its traps and the way past them, got {inner:.3f}"
+        )
+        raise ValueError(msg)
+    # The slit between a barrel row's last barrel and the paint must not let the body by.
+    slit = 2 * r + params.trap_max_barrel_gap + _PAINT_CLEARANCE
+    if slit >= params.vehicle_width:
+        msg = (
+            "GeneratorParams: the trap kind needs 2 barrel_radius + trap_max_barrel_gap + "
+            f"{_PAINT_CLEARANCE} < vehicle_width, got {slit:.3f} >= {params.vehicle_width}"
+        )
+        raise ValueError(msg)
+
+
+def _trap_things(frame: LaneFrame, draw: _TrapDraw, params: GeneratorParams) -> list[Obstacle]:
+    """The trap's obstacles, its near edge at ``along = 0`` of ``frame``."""
+    r, h = params.barrel_radius, params.barrel_height
+    edge = _inner_half_width(params) - _PAINT_CLEARANCE  # the farthest a trap reaches across
+    side, way = draw.side, draw.way
+    if draw.kind == "u":
+        # The way beside the U on ``side``: the U's outer edge there is way from the paint.
+        half = (_U_BACK_SPACINGS * draw.spacing + 2 * r) / 2
+        centre = side * (_inner_half_width(params) - way - half)
+        return list(
+            u_of_barrels(
+                frame,
+                centre=centre,
+                spacing=draw.spacing,
+                arm_spacings=draw.arm_spacings,
+                radius=r,
+                height=h,
+            )
+        )
+    if draw.kind == "wall":
+        # The gap's near edge lies trap_min_offset or more past the centreline on ``side``,
+        # so that the straight line runs into barrels, and leaves room for a barrel beyond.
+        far = edge - 2 * r - way
+        near = params.trap_min_offset + draw.offset_fraction * (far - params.trap_min_offset)
+        return [
+            *barrel_row(frame, r, side * near, -side * edge, draw.spacing, r, h),
+            *barrel_row(frame, r, side * (near + way), side * edge, draw.spacing, r, h),
+        ]
+    # A dead end: a wall across the lane, the exit at the paint on ``side``, set back behind
+    # a return wall along the lane, so that the closure ahead is seen before the exit.
+    half_t = params.wall_thickness / 2
+    inner = side * (_inner_half_width(params) - way - half_t)
+    closure = draw.return_length + half_t
+    points = (
+        frame.world_from_lane(half_t, inner),
+        frame.world_from_lane(closure, inner),
+        frame.world_from_lane(closure, -side * (edge - half_t)),
+    )
+    return [Wall(points, params.wall_thickness, params.wall_height)]
+
+
+def _piece_starts(pieces: Sequence[Piece]) -> list[Pose2D]:
+    """The exact pose at the start of each piece (the lane starts at the origin, facing +x)."""
+    poses = []
+    x = y = heading = 0.0
+    for piece in pieces:
+        poses.append(Pose2D(x, y, heading))
+        dx, dy, dth = _advance(heading, piece.curvature, piece.length)
+        x, y, heading = x + dx, y + dy, heading + dth
+    return poses
+
+
+class TrapGenerator:
+    """Local minima for a reactive planner on a wide lane: U traps, offset gaps, dead ends.
+
+    Each trap stands on a straight of its own, ``trap_approach`` of clear lane before it and
+    ``trap_exit`` after, joined by random straights and arcs. A U of barrels opens towards
+    the vehicle with the route running into its mouth, the way past it beside it; a barrel
+    wall across the lane has its gap off the centreline; a dead end is a wall across the
+    lane with the exit at one line, behind a return wall. Every way past or through is
+    ``required_gap`` + [0, ``trap_way_extra``] wide, checked by :func:`cross_section_gap`
+    with every part of the trap projected onto one cross-section (on a straight, a gap
+    there is a straight corridor past the whole trap).
+    """
+
+    default_params = GeneratorParams(
+        lane_width=5.5, min_radius=10.0, max_radius=30.0, min_length=100.0, max_length=200.0
+    )
+
+    def generate(self, rng: np.random.Generator, params: GeneratorParams, name: str) -> Course:
+        """Draw the lane straight by straight, a trap on each, until the length is reached."""
+        _check_trap_params(params)
+        length = rng.uniform(params.min_length, params.max_length)
+        pieces = [Piece(min(params.lead_in, length))]
+        total, heading = pieces[0].length, 0.0
+        planned: list[tuple[int, _TrapDraw]] = []  # the trap's straight in pieces, its draw
+        while True:
+            connector = random_piece(rng, params, heading)
+            draw = _draw_trap(rng, params)
+            straight = params.trap_approach + draw.depth + params.trap_exit
+            if total + connector.length + straight + params.lead_out > length:
+                break
+            pieces += [connector, Piece(straight)]
+            planned.append((len(pieces) - 1, draw))
+            heading += connector.curvature * connector.length
+            total += connector.length + straight
+        _fill_pieces(rng, params, pieces, length)
+        starts = _piece_starts(pieces)
+        obstacles: list[Obstacle] = []
+        for index, draw in planned:
+            start = starts[index]
+            c, s = math.cos(start.yaw), math.sin(start.yaw)
+            a = params.trap_approach
+            frame = LaneFrame((start.x + a * c, start.y + a * s), start.yaw)
+            things = _trap_things(frame, draw, params)
+            gap = cross_section_gap(
+                things, frame.origin, frame.heading, params.lane_width, params.line_width
+            )
+            if gap < params.required_gap + _GAP_SLACK:  # the construction above must prevent it
+                msg = f"trap generator: a {draw.kind} trap left {gap:.4f} m, a bug"
+                raise RuntimeError(msg)
+            obstacles += things
+        bare = lane_course(
+            name,
+            pieces,
+            lane_width=params.lane_width,
+            line_width=params.line_width,
+            sample_step=params.sample_step,
+            obstacles=obstacles,
+            goal_tolerance=params.goal_tolerance,
+        )
+        kinds = [draw.kind for _, draw in planned]
+        description = (
+            f"generated trap course: {bare.route_length:.1f} m, traps: {kinds.count('u')} x U, "
+            f"{kinds.count('wall')} x offset gap, {kinds.count('dead-end')} x dead end"
+        )
+        return dataclasses.replace(
+            bare, description=description, time_limit=_time_limit(params, bare.route_length)
+        )
+
+
 GENERATORS.register("autonomous")(AutonomousGenerator())
 GENERATORS.register("debris")(DebrisGenerator())
 GENERATORS.register("leader")(LeaderGenerator())
+GENERATORS.register("trap")(TrapGenerator())
 
 
 def generator_kinds() -> list[str]:
@@ -577,7 +916,7 @@ def generate_course(
     params: GeneratorParams | None = None,
     name: str | None = None,
 ) -> Course:
-    """Generate a course of ``kind`` (``autonomous``, ``debris``, ``leader``) from ``seed``.
+    """Generate a course of ``kind`` (``autonomous``, ``debris``, ``leader``, ``trap``).
 
     Args:
         kind: a registered generator kind (see :func:`generator_kinds`).

@@ -1,0 +1,1 @@
+"""The local map: history of what the sensors saw."""

@@ -1,0 +1,83 @@
+"""VisionSample.grid and ManagerFeed: which evidence grid the manager is given, and that it is."""
+
+from __future__ import annotations
+
+from typing import Any, cast
+
+import numpy as np
+
+from navigator.fusion.grid_vfh import VisionHistogram
+from navigator.manager import NavigationManager
+from navigator.perception.vision import VisionResult
+from navigator.pipeline import VisionOutput
+from navigator.record.recorder import ManagerFeed, NullRecorder, VisionSample
+from navigator.types import EvidenceGrid, GridGeometry, PolarHistogram
+
+HISTOGRAM = PolarHistogram(np.array([-0.1, 0.0, 0.1]), np.array([0.0, 0.5, 1.0]))
+
+
+def a_grid(stamp: float) -> EvidenceGrid:
+    """A 3 x 4 grid whose float32 values need every bit: 1/3, the smallest subnormal, 1."""
+    geometry = GridGeometry(rows=3, cols=4, cell_size=0.25, x_max=1.5, y_max=0.5)
+    evidence = np.zeros(geometry.shape, np.float32)
+    evidence[0, 1] = 1.0 / 3.0  # 0x3eaaaaab: not a short decimal
+    evidence[2, 3] = np.finfo(np.float32).smallest_subnormal  # 0x00000001
+    evidence[1, 0] = 1.0
+    coverage = np.full(geometry.shape, 1.0, np.float32)
+    coverage[:, 2] = 0.0  # a column no camera saw ...
+    coverage[0, 0] = 0.1
+    seen = coverage > 0.5  # ... is not seen, and neither is a barely covered cell
+    return EvidenceGrid(geometry, evidence, coverage, seen, stamp)
+
+
+def a_sample(stamp: float, *, usable: bool = True) -> VisionSample:
+    """A frame set without frames whose vision output holds :func:`a_grid`.
+
+    ``usable`` False: no camera was usable, so the sample has no histogram (as the loops
+    build it: ``histogram`` None whenever ``output.result.usable`` is false).
+    """
+    seen_fraction = np.ones(HISTOGRAM.values.size)
+    output = VisionOutput(
+        VisionResult(a_grid(stamp), ()), VisionHistogram(HISTOGRAM, seen_fraction)
+    )
+    return VisionSample(stamp, (), HISTOGRAM if usable else None, output)
+
+
+def test_the_grid_is_given_with_the_histogram_only() -> None:
+    sample = a_sample(0.5)
+    assert sample.output is not None
+    assert sample.grid is sample.output.result.grid
+    assert a_sample(0.5, usable=False).grid is None  # no camera: neither histogram nor grid
+    assert VisionSample(0.5, (), HISTOGRAM, None).grid is None  # a loop without the output
+
+
+class _Manager:
+    """Records what ManagerFeed gives ``on_vision`` (the signature it calls)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[Any, ...]] = []
+
+    def on_vision(
+        self, stamp: float, histogram: PolarHistogram | None, grid: EvidenceGrid | None = None
+    ) -> None:
+        self.calls.append((stamp, histogram, grid))
+
+
+class _Recorder(NullRecorder):
+    def __init__(self) -> None:
+        self.samples: list[tuple[float, VisionSample]] = []
+
+    def on_vision(self, now: float, sample: VisionSample) -> None:
+        self.samples.append((now, sample))
+
+
+def test_manager_feed_gives_the_manager_its_grid_and_the_recorders_the_sample() -> None:
+    manager = _Manager()
+    recorder = _Recorder()
+    feed = ManagerFeed(cast(NavigationManager, manager), [recorder])
+    usable, blind = a_sample(1.0), a_sample(1.2, usable=False)
+    feed.vision(1.05, usable)
+    feed.vision(1.25, blind)
+    assert manager.calls == [(1.0, HISTOGRAM, usable.grid), (1.2, None, None)]
+    assert manager.calls[0][2] is not None
+    assert recorder.samples == [(1.05, usable), (1.25, blind)]
