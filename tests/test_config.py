@@ -90,7 +90,7 @@ def test_bad_config_names_file_line_and_key(tmp_path: Path, text: str, message: 
         (  # beyond the look-ahead eq. 1 gives 0: unknown would be free
             "vfh:\n  look_ahead: 4.0\nlaser_validity:\n  unknown_distance: 4.0\n",
             (
-                r"robot.yaml:1: top level: laser_validity.unknown_distance must be < "
+                r"robot.yaml:4: top level: laser_validity.unknown_distance must be < "
                 r"vfh.look_ahead \(4.0 m"
             ),
         ),

@@ -9,8 +9,15 @@ import pytest
 
 from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import sector_layout
+from navigator.geometry.grid import grid_from_params
 from navigator.manager import ManagerParams, NavigationManager, RunState
-from navigator.types import EncoderReading, LaserScan, PolarHistogram, SteeringCommand
+from navigator.types import (
+    EncoderReading,
+    EvidenceGrid,
+    LaserScan,
+    PolarHistogram,
+    SteeringCommand,
+)
 
 CONFIG = NavigatorConfig()
 CENTRES = sector_layout(CONFIG.vfh).centres
@@ -235,3 +242,64 @@ def test_autonomous_mode_reports_no_target_and_unknown_modes_are_refused() -> No
     assert manager.cycle(0.0).target is None
     with pytest.raises(ValueError, match="unknown navigation mode 'follow'"):
         NavigationManager(CONFIG, mode="follow")
+
+
+# --- the local map, unknown laser readings -------------------------------------------
+
+
+def _grid_with_pothole(x: float, y: float) -> EvidenceGrid:
+    """The vision grid (base_link, 90 x 168 cells of 6 cm) seen from 0.85 m on, one mark."""
+    geometry = grid_from_params(CONFIG.grid)
+    evidence = np.zeros(geometry.shape, np.float32)
+    cell = geometry.cell_of(x, y)
+    assert cell is not None
+    evidence[cell] = 1.0
+    xs, _ = geometry.cell_centres()
+    seen = xs >= 0.85
+    return EvidenceGrid(geometry, evidence, seen.astype(np.float32), seen)
+
+
+def test_a_pothole_behind_the_cameras_near_edge_still_counts() -> None:
+    """Seen 2.0 m ahead at the start; after 1.5 m of driving it is 0.5 m ahead of the axle,
+    below the cameras' 0.85 m near edge, and the vision histogram the cycle fuses still has
+    it: its sector's POD is eq. 1 of its distance from the laser (x = 0.35 m)."""
+    manager = running()
+    manager.on_encoders(EncoderReading(0.0, 0, 0))
+    manager.on_scan(open_scan(0.0))
+    manager.on_vision(0.0, PolarHistogram(CENTRES, np.zeros(91)), _grid_with_pothole(2.01, 0.21))
+    # both wheels 1.5 m on: 1.5 / (pi 0.66) revolutions of 4096 ticks
+    ticks = round(1.5 / (math.pi * 0.66) * 4096)
+    manager.on_encoders(EncoderReading(1.0, ticks, ticks))
+    manager.on_scan(open_scan(1.0))
+    cycle = manager.cycle(1.0)
+    assert cycle.vision is not None
+    pose = manager.odometry.pose
+    ahead = 2.01 - pose.x  # [m] from the axle, about 0.51
+    assert 0.35 < ahead < 0.85
+    # the cell centre is within a cell of the pothole; its sector is the one holding it
+    distance = math.hypot(ahead - CONFIG.laser.x, 0.21)
+    k = int(np.argmax(cycle.vision.values))
+    assert abs(CENTRES[k] - math.atan2(0.21, ahead - CONFIG.laser.x)) <= math.radians(3.0)
+    assert cycle.vision.values[k] == pytest.approx(1.0 - distance / 5.0, abs=0.06 / 5.0 * 2)
+
+
+def test_an_all_invalid_scan_stops_and_says_why() -> None:
+    manager = running()
+    manager.on_encoders(EncoderReading(0.0, 0, 0))
+    nan = LaserScan(-math.pi / 2, math.pi / 360, 0.0, 8.0, np.full(361, np.nan), 0.0)
+    manager.on_scan(nan)
+    cycle = manager.cycle(0.0)
+    assert cycle.command == SteeringCommand(0.0, 0.0)
+    assert "all beams invalid" in cycle.note
+
+
+def test_a_scan_of_the_right_50_deg_only_caps_the_speed() -> None:
+    manager = running(expect_cameras=False)
+    manager.on_encoders(EncoderReading(0.0, 0, 0))
+    # -90..-40 deg in 0.5 deg steps: 101 beams, nothing in range
+    narrow = LaserScan(-math.pi / 2, math.pi / 360, 0.0, 8.0, np.full(101, np.inf), 0.0)
+    manager.on_scan(narrow)
+    cycle = manager.cycle(0.0)
+    limit = CONFIG.laser_validity.narrow_fov_speed
+    assert 0.0 < cycle.command.speed <= limit + 1e-9
+    assert "field of view" in cycle.note

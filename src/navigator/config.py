@@ -288,7 +288,7 @@ class MapParams:
     max_age: float = 20.0  # [s] forgotten after this in any case (moving things, drift)
     mark_distance: float = 10.0  # [m] driven since a trap mouth was marked: forgotten
     laser_reach: float = 5.0  # [m] returns this close to the laser are remembered
-    ground_evidence: float = 0.1  # camera evidence at or above this (1 of 9 sub-cells) is a mark
+    ground_evidence: float = 0.3  # camera evidence at or above this (3 of 9 sub-cells) is a mark
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -541,6 +541,28 @@ class NavigatorConfig:
                 f"got {self.laser_validity.unknown_distance}"
             )
             raise ValueError(msg)
+        top = self.vehicle.max_speed
+        for name in ("backup_speed", "go_on_speed"):
+            if getattr(self.recovery, name) > top:
+                msg = f"recovery.{name} must be <= the vehicle's top speed {top:.2f} m/s"
+                raise ValueError(msg)
+        recovery = self.recovery
+        trap_backup = recovery.mouth_setback + self.vehicle.axle_to_front + recovery.mouth_clearance
+        if recovery.trail_length < trap_backup + recovery.backup_lookahead:
+            msg = (
+                f"recovery.trail_length must hold the trap back-up (mouth_setback + the "
+                f"front + mouth_clearance + backup_lookahead = "
+                f"{trap_backup + recovery.backup_lookahead:g} m), got {recovery.trail_length}"
+            )
+            raise ValueError(msg)
+        reach = self.vfh.look_ahead + self.laser.x
+        if self.mapping.size < 2.0 * reach:
+            msg = (
+                f"mapping.size must be >= twice the look-ahead from the axle "
+                f"(2 x {reach:g} m: what the sensors reach, ahead and behind), "
+                f"got {self.mapping.size}"
+            )
+            raise ValueError(msg)
 
 
 # --- loading ---------------------------------------------------------------------------
@@ -612,8 +634,33 @@ def _build_from_node(default: T, node: yaml.Node, path: Path, prefix: str) -> T:
     try:
         return dataclasses.replace(default, **values)  # type: ignore[type-var]
     except ValueError as error:  # a parameter set's own check (__post_init__)
-        msg = f"{path}:{line}: {section}: {error}"
+        where = _line_named(node, prefix, str(error))
+        msg = f"{path}:{where or line}: {section}: {error}"
         raise ConfigError(msg) from error
+
+
+def _line_named(node: yaml.Node, prefix: str, message: str) -> int | None:
+    """The line of the first key of ``node`` (a mapping at ``prefix``) that ``message`` names.
+
+    A check across sections (``NavigatorConfig.__post_init__``) names its fields by their
+    dotted paths (``recovery.backup_speed``); the file's line of that key is where to look.
+    """
+    import yaml  # noqa: PLC0415 -- see load_config
+
+    found: list[tuple[int, int]] = []  # (position in the message, line)
+
+    def visit(mapping: yaml.Node, dotted: str) -> None:
+        if not isinstance(mapping, yaml.MappingNode):
+            return
+        for key_node, value_node in mapping.value:
+            name = f"{dotted}{key_node.value}"
+            at = message.find(name)
+            if at >= 0 and not isinstance(value_node, yaml.MappingNode):
+                found.append((at, key_node.start_mark.line + 1))
+            visit(value_node, f"{name}.")
+
+    visit(node, prefix)
+    return min(found)[1] if found else None
 
 
 def _coerce_float(raw: object, where: str) -> float:

@@ -76,9 +76,9 @@ from navigator.perception import segmentation
 from navigator.perception.odometry import Odometry
 from navigator.perception.segmentation import Segment, segment_scan, valid_beams
 from navigator.perception.tracking import TargetEstimate, TargetTracker
-from navigator.planning import PlanResult, guard, make_planner
+from navigator.planning import PlanResult, clearance, guard, make_planner
 from navigator.planning.caps import capped, history_free_caps
-from navigator.planning.guard import GuardParams, guarded_command
+from navigator.planning.guard import GroundMarks, GuardParams, guarded_command
 from navigator.planning.leader import follow_command
 from navigator.planning.recovery import Recovery, RecoveryPhase, RecoveryStep
 from navigator.types import (
@@ -202,6 +202,7 @@ class NavigationManager:
         self.histogrammer = LaserHistogrammer(config.vfh, config.laser, config.laser_validity)
         self.planner = make_planner(planner, config)
         guard.load_kernels()
+        clearance.load_kernels()
         segmentation.load_kernels()
         ranges = np.ones(1)
         ranges.setflags(write=False)  # as a LaserScan holds them
@@ -315,10 +316,15 @@ class NavigationManager:
             points = points[~self._near_target(points_odom, target)]
         return points
 
-    def ground_points(self) -> FloatArray:
-        """The remembered camera marks on the ground, in ``base_link`` now."""
-        reach = self.params.guard.reach
-        return self.map.ground_points(self.odometry.pose, reach, self._now, self.travelled)
+    def ground_marks(self) -> GroundMarks:
+        """The remembered camera marks on the ground near the vehicle, in ``base_link`` now."""
+        guard, pose = self.params.guard, self.odometry.pose
+        return GroundMarks(
+            self.map.ground_points(
+                pose, guard.reach, self._now, self.travelled, guard.wheel_mark_evidence
+            ),
+            self.map.ground_points(pose, guard.reach, self._now, self.travelled),
+        )
 
     def on_vision(
         self,
@@ -465,7 +471,7 @@ class NavigationManager:
                 # Keep the arc: scale both, as the wheels' saturation does.
                 scale = p.degraded_speed / command.speed
                 command = SteeringCommand(command.speed * scale, command.turn_rate * scale)
-        obstacles, ground = self.guard_points(), self.ground_points()
+        obstacles, ground = self.guard_points(), self.ground_marks()
         command, caps = self._capped(command, analysis, obstacles)
         command, guarded = self._sweep(command, obstacles, ground)
         step = self._recover(now, fused, obstacles, command)
@@ -529,7 +535,7 @@ class NavigationManager:
         return step
 
     def _sweep(
-        self, command: SteeringCommand, obstacles: FloatArray, ground: FloatArray | None
+        self, command: SteeringCommand, obstacles: FloatArray, ground: GroundMarks | None
     ) -> tuple[SteeringCommand, bool]:
         return guarded_command(
             command,

@@ -104,10 +104,6 @@ def test_a_run_drives_the_vehicle_and_leaves_it_stopped(
     assert main(["run", "--config", str(path), "--duration", "2"]) == 0
     out = capsys.readouterr().out
     assert "vehicle stopped" in out
-    # the run's log replays to the same decisions, as a simulator log does
-    report = replay_log(tmp_path / "runs" / "drive.mcap")
-    assert len(report.cycles) > 50
-    assert report.matched == len(report.cycles)
     with MotorLink.connect("127.0.0.1", controller.port) as link:
         # Mode stop came with the run's end: the controller shows it on its next tick (10 ms),
         # long before the watchdog (250 ms after the last heartbeat) could have tripped.
@@ -128,3 +124,9 @@ def test_a_run_drives_the_vehicle_and_leaves_it_stopped(
     assert (status.left_speed, status.right_speed) == (0.0, 0.0)
     assert status.encoders.left_ticks > 100
     assert status.encoders.right_ticks > 100
+    # the run's log replays to the same decisions, as a simulator log does. After the
+    # controller was read: its watchdog trips 250 ms after the last heartbeat, stopped or
+    # not, so reading it after the replay made the test depend on the replay's speed.
+    report = replay_log(tmp_path / "runs" / "drive.mcap")
+    assert len(report.cycles) > 50
+    assert report.matched == len(report.cycles)

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from navigator.config import VehicleParams
-from navigator.planning.guard import GuardParams, first_contact, guarded_command
+from navigator.planning.guard import GroundMarks, GuardParams, first_contact, guarded_command
 from navigator.types import SteeringCommand
 
 VEHICLE = VehicleParams()  # front 0.35 m ahead of the axle, rear 1.00 m behind, 0.95 m wide
@@ -125,40 +125,85 @@ def test_the_sweep_agrees_with_a_point_by_point_reference(
 
 # --- ground marks (camera evidence remembered by the local map) -----------------------
 # The default vehicle: drive wheels at (0, +-0.40), caster at (-1.00, 0); body x in
-# [-1.00, 0.35], y in [-0.475, 0.475]. A mark is a 6 cm cell centre: it touches a contact
-# point within 3 cm, and the guard's 5 cm margin comes on top (8 cm in all).
+# [-1.00, 0.35], y in [-0.475, 0.475]. A mark is a 6 cm cell centre: a contact point
+# touches it within 3 cm (Chebyshev: inside the cell); the body's front within 3 cm plus
+# the guard's 5 cm margin.
+NOTHING = np.empty((0, 2))
+
+
+def on_ground(points: np.ndarray, *, body: bool = True) -> GroundMarks:
+    """Marks that are paint for the wheels (and, with ``body``, for the front too)."""
+    return GroundMarks(points, points if body else NOTHING)
 
 
 def test_a_pothole_ahead_of_a_drive_wheel_is_reached_when_the_wheel_gets_there() -> None:
-    # a mark on the left wheel's track, 1.0 m ahead of it: at 2 m/s the wheel's square
-    # (8 cm) reaches it after (1.0 - 0.08) / 2 = 0.46 s, i.e. at the 0.5 s step; the
-    # body's front (0.35 + 0.08) reaches it first: (1.0 - 0.43) / 2 = 0.285 -> 0.3 s
+    # a mark on the left wheel's track, 1.0 m ahead of it; the front is 0.35 m ahead of
+    # the axle. Against the wheel alone: at 2 m/s the contact point enters the cell after
+    # (1.0 - 0.03) / 2 = 0.485 s, the 0.5 s step. With the front checked too, the front
+    # (0.35 + 0.03 + 0.05 m) reaches it first: (1.0 - 0.43) / 2 = 0.285 s, the 0.3 s step.
     mark = np.array([[1.0, 0.40]])
-    t = first_contact(np.empty((0, 2)), SteeringCommand(2.0, 0.0), VEHICLE, PARAMS, mark)
-    assert t == pytest.approx(0.3)
+    fast = SteeringCommand(2.0, 0.0)
+    assert first_contact(NOTHING, fast, VEHICLE, PARAMS, on_ground(mark, body=False)) == (
+        pytest.approx(0.5)
+    )
+    assert first_contact(NOTHING, fast, VEHICLE, PARAMS, on_ground(mark)) == pytest.approx(0.3)
 
 
-def test_a_mark_under_the_body_is_no_obstacle_to_it_but_still_to_a_wheel() -> None:
+def test_paint_beside_or_under_the_body_is_no_obstacle_to_it_but_still_to_a_wheel() -> None:
     # a line under the body, 0.2 m left of centre, from the axle to 0.3 m ahead: the body
     # stands over it and may drive on (no wheel runs over y = 0.2)
     line = np.column_stack((np.linspace(0.0, 0.3, 6), np.full(6, 0.2)))
-    assert first_contact(np.empty((0, 2)), SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, line) == (
+    assert first_contact(NOTHING, SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, on_ground(line)) == (
         math.inf
     )
+    # a line beside the front half, 3 cm outside the body: a turn on the spot swings the
+    # front corner over it, which the judge allows (only the wheels count for lines); the
+    # drive wheels stay 0.4 m from the axle, the line's cells are 0.505 m or more from it
+    beside = np.column_stack((np.linspace(-0.3, 0.3, 11), np.full(11, 0.505)))
+    spin = SteeringCommand(0.0, -0.6)
+    assert first_contact(NOTHING, spin, VEHICLE, PARAMS, on_ground(beside)) == math.inf
     # a mark under the body just ahead of the left wheel (0.2 m on): the wheel must not
-    # roll onto it; (0.2 - 0.08) m at 1 m/s is 0.12 s, the 0.2 s step
+    # roll onto it; (0.2 - 0.03) m at 1 m/s is 0.17 s, the 0.2 s step
     ahead_of_wheel = np.array([[0.2, 0.40]])
-    t = first_contact(np.empty((0, 2)), SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, ahead_of_wheel)
+    t = first_contact(
+        NOTHING, SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, on_ground(ahead_of_wheel)
+    )
     assert t == pytest.approx(0.2)
 
 
+def test_a_wheel_beside_a_line_may_run_along_it_or_leave_it_but_not_go_onto_it() -> None:
+    # a line parallel to the heading, its cells 5 cm right of the left wheel's contact
+    # point (outside its 3 cm): driving straight on keeps the gap; a left turn takes the
+    # left wheel away (it moves left); a right turn of 1.25 m radius (1 m/s, 0.8 rad/s)
+    # swings it onto the line: the wheel's own radius is 1.25 - 0.40 = 0.85 m, so it
+    # moves 5 cm right after about sqrt(2 x 0.85 x 0.05) = 0.29 m of its arc
+    along = np.arange(-0.3, 1.5, 0.06)
+    line = np.column_stack((along, np.full(along.size, 0.35)))
+    marks = on_ground(line, body=False)
+    assert first_contact(NOTHING, SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, marks) == math.inf
+    assert first_contact(NOTHING, SteeringCommand(1.0, 0.8), VEHICLE, PARAMS, marks) == math.inf
+    assert first_contact(NOTHING, SteeringCommand(1.0, -0.8), VEHICLE, PARAMS, marks) < 1.0
+
+
 def test_a_wheel_already_on_a_mark_can_still_drive_off_it() -> None:
-    # the wheel stands on the mark (within half a cell): checking it would freeze the
-    # vehicle; driving straight on takes the wheel off it
+    # the wheel stands on the mark (within half a cell); driving straight on takes it off
     on = np.array([[0.01, 0.41]])
-    assert first_contact(np.empty((0, 2)), SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, on) == (
+    assert first_contact(NOTHING, SteeringCommand(1.0, 0.0), VEHICLE, PARAMS, on_ground(on)) == (
         math.inf
     )
+
+
+def test_a_wheel_on_a_line_that_every_candidate_touches_escapes_slowly() -> None:
+    # a line along the left wheel's own track, under it and 1.5 m on either side: every
+    # candidate touches a cell of it; the escape leaves out the cells within 0.2 m of the
+    # wheels and finds a slow arc that touches nothing farther out
+    line = np.column_stack((np.arange(-1.5, 1.51, 0.06), np.full(51, 0.40)))
+    safe, changed = guarded_command(
+        SteeringCommand(1.0, 0.0), NOTHING, VEHICLE, PARAMS, 1.5, on_ground(line, body=False)
+    )
+    assert changed
+    assert safe != SteeringCommand(0.0, 0.0)
+    assert safe.turn_rate != 0.0  # straight on would run along the line, on it
 
 
 def test_a_low_box_ahead_seen_only_by_the_cameras_makes_the_guard_steer_or_stop() -> None:
@@ -167,8 +212,8 @@ def test_a_low_box_ahead_seen_only_by_the_cameras_makes_the_guard_steer_or_stop(
         [[x, y] for x in np.arange(1.35, 1.66, 0.06) for y in np.arange(-0.2, 0.21, 0.06)]
     )
     command = SteeringCommand(2.0, 0.0)
-    safe, changed = guarded_command(command, np.empty((0, 2)), VEHICLE, PARAMS, 1.5, box)
+    safe, changed = guarded_command(command, NOTHING, VEHICLE, PARAMS, 1.5, on_ground(box))
     assert changed
-    assert first_contact(np.empty((0, 2)), safe, VEHICLE, PARAMS, box) == math.inf
+    assert first_contact(NOTHING, safe, VEHICLE, PARAMS, on_ground(box)) == math.inf
     # and without the marks the guard would have let it through: the marks are what it saw
-    assert guarded_command(command, np.empty((0, 2)), VEHICLE, PARAMS, 1.5) == (command, False)
+    assert guarded_command(command, NOTHING, VEHICLE, PARAMS, 1.5) == (command, False)

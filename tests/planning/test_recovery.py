@@ -675,12 +675,23 @@ def test_out_of_range_names_the_field(field: str, value: object) -> None:
 
 
 @pytest.mark.parametrize(("field", "value"), [("backup_speed", 3.0), ("trail_length", 2.5)])
-def test_recovery_checks_the_params_against_the_vehicle(field: str, value: float) -> None:
+def test_the_config_checks_the_params_against_the_vehicle(field: str, value: float) -> None:
     # 3.0 m/s is above the vehicle's 2.59 m/s; a 2.5 m trail cannot hold the trap back-up
     # (1.5 + 0.35 + 0.3 = 2.15 m) and its look-ahead (0.6 m)
     params = dataclasses.replace(PARAMS, **{field: value})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=rf"recovery\.{field}"):
-        Recovery(params, CONFIG)
+        dataclasses.replace(CONFIG, recovery=params)
+
+
+def test_a_check_across_sections_names_the_fields_line(tmp_path: Path) -> None:
+    # the speed is checked against the vehicle's (NavigatorConfig's own check): the error
+    # names the line of the key it is about (6), not the file's first line
+    path = tmp_path / "robot.yaml"
+    path.write_text(
+        "vehicle:\n  track: 0.8\n\nrecovery:\n  progress_window: 3.0\n  backup_speed: 9.0\n"
+    )
+    with pytest.raises(ConfigError, match=r"robot\.yaml:6: .*recovery\.backup_speed"):
+        load_config(path)
 
 
 def test_yaml_with_a_bad_value_names_file_line_and_field(tmp_path: Path) -> None:

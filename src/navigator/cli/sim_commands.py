@@ -189,9 +189,10 @@ def course_generate(kind: str, seed: int, out: Path, length: float | None = None
 
 def course_list() -> int:
     """``navigator course list``."""
-    for name in list_builtin_courses():
-        course = builtin_course(name)
-        print(f"{name:10s} {course.description}")
+    names = list_builtin_courses()
+    width = max(len(name) for name in names)
+    for name in names:
+        print(f"{name:{width}s}  {builtin_course(name).description}")
     return 0
 
 

@@ -127,7 +127,7 @@ def world_from_base(pose: Pose2D, points: FloatArray) -> FloatArray:
     """Planar points (..., 2) given in the frame at ``pose``, in the frame ``pose`` is given in.
 
     "world" and "base" stand for any parent frame and the frame at ``pose`` in it: odometry
-    and base_link for the laser memory, the course's world and base_link in the simulator.
+    and base_link for the local map, the course's world and base_link in the simulator.
     """
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
     x, y = points[..., 0], points[..., 1]

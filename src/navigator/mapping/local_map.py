@@ -294,13 +294,29 @@ class LocalMap:
         return self._points(pose, reach, stamp, travelled, ground=False)
 
     def ground_points(
-        self, pose: Pose2D, reach: float, stamp: float, travelled: float
+        self,
+        pose: Pose2D,
+        reach: float,
+        stamp: float,
+        travelled: float,
+        min_evidence: float | None = None,
     ) -> FloatArray:
-        """Cell centres of remembered camera evidence >= ``ground_evidence``, in base_link."""
-        return self._points(pose, reach, stamp, travelled, ground=True)
+        """Cell centres of remembered camera evidence within ``reach``, in base_link (n, 2).
+
+        ``min_evidence``: the least evidence a cell needs (default ``ground_evidence``).
+        """
+        least = self.params.ground_evidence if min_evidence is None else min_evidence
+        return self._points(pose, reach, stamp, travelled, ground=True, least=least)
 
     def _points(
-        self, pose: Pose2D, reach: float, stamp: float, travelled: float, *, ground: bool
+        self,
+        pose: Pose2D,
+        reach: float,
+        stamp: float,
+        travelled: float,
+        *,
+        ground: bool,
+        least: float = 0.0,
     ) -> FloatArray:
         self._now(stamp, travelled)
         side = 2 * math.ceil(reach / self.params.cell_size) + 2
@@ -311,7 +327,7 @@ class LocalMap:
             self._limits(),
             np.array([pose.x, pose.y, pose.yaw, reach]),
             self.params.cell_size,
-            self.params.ground_evidence,
+            least,
             ground,
             out,
         )

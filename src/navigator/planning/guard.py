@@ -20,7 +20,10 @@ checked before it is sent:
    barrel thus keeps clear of it for the moment it takes, and goes on.
 3. With no safe candidate the vehicle stops; a stop touches nothing (the vehicle does not
    move), so a vehicle boxed in stops rather than scraping its way out: the judge then
-   calls it stuck, honestly.
+   calls it stuck, honestly. One exception: when only ground marks near a wheel block every
+   candidate (a wheel that has come onto a line), those marks are left out and slow arcs
+   are tried too, so that the wheel can drive off (:func:`_escape`); obstacles are never
+   left out.
 
 Two kinds of points are checked (both remembered by the local map,
 :mod:`navigator.mapping.local_map`):
@@ -38,8 +41,11 @@ Two kinds of points are checked (both remembered by the local map,
   judge's rules (only the wheels count), but the cameras cannot tell paint from a box
   lower than the laser, so the guard keeps the body off both: a vehicle squeezed against
   a line by a turn on the spot is then left to the recovery (docs/navigation.md).
-  Likewise a mark already touching a wheel's contact square at t = 0 is left to the body
-  check: the wheel is on it, and only moving off it helps.
+  A mark already within a wheel's reach at t = 0 (the wheel beside a line, or on one: a
+  line is a chain of cells, each a few centimetres from the next) counts only if the
+  motion brings the wheel closer to it: the wheel may move off or along it, never further
+  onto it. Without that, a wheel that had come to a line's edge froze the vehicle, every
+  motion touching some cell of the line (generated autonomous seed 1).
 """
 
 from __future__ import annotations
@@ -64,6 +70,22 @@ class GuardParams:
     reach: float = 4.0  # [m] points farther than this from the axle are not checked
     turn_candidates: int = 9  # turning rates tried across +-max_turn_rate when one is needed
     mark_half_size: float = 0.03  # [m] half a map cell: a ground mark is a cell centre
+    wheel_mark_evidence: float = 0.6  # marks the wheels keep off: cells mostly paint
+    escape_radius: float = 0.2  # [m] marks this near a wheel are left out to drive off them
+    escape_speed: float = 0.3  # [m/s] of the slow arcs tried then
+
+
+@dataclass(frozen=True, slots=True)
+class GroundMarks:
+    """Remembered camera marks near the vehicle, (n, 2) cell centres in ``base_link``.
+
+    ``wheels``: cells of evidence at least ``GuardParams.wheel_mark_evidence`` (mostly
+    paint: a contact point within one is on the line or in the pothole); ``body``: every
+    remembered mark (the map's ``ground_evidence``, a third of the cell), for the front.
+    """
+
+    wheels: FloatArray
+    body: FloatArray
 
 
 def first_contact(
@@ -71,13 +93,13 @@ def first_contact(
     command: SteeringCommand,
     vehicle: VehicleParams,
     params: GuardParams,
-    ground: FloatArray | None = None,
+    ground: GroundMarks | None = None,
 ) -> float:
     """Time [s] at which the swept vehicle first touches a point; inf within the horizon.
 
     ``points`` are (n, 2) obstacle points in ``base_link`` (checked against the body);
-    ``ground`` (m, 2) ground marks (checked against the wheels and, but for those under it
-    at t = 0, the body; module docstring).
+    ``ground`` the ground marks (checked against the wheels, and the body's front; module
+    docstring).
     """
     # The footprint's axle stays within speed * horizon of where it is now, so no point
     # farther than that plus the footprint's own radius can be touched: skip those.
@@ -102,24 +124,42 @@ def first_contact(
         body[2],
         params.margin,
     )
-    if ground is not None and ground.size:
-        half_track = vehicle.track / 2.0
-        wheels = np.array([[0.0, half_track], [0.0, -half_track], [-vehicle.caster_offset, 0.0]])
-        ground_hit = _first_ground_contact_step(
-            np.ascontiguousarray(ground, dtype=np.float64).reshape(-1, 2),
-            command.speed,
-            command.turn_rate,
-            params.step,
-            steps,
-            radius_bound,
-            body,
-            wheels,
-            params.mark_half_size,
-            params.margin,
+    if ground is not None:
+        checks = (
+            # the wheels, not the body: a contact point must not enter a cell of paint
+            (ground.wheels, _contact_points(vehicle), math.inf, 0.0),
+            # the front, with the margin: low debris
+            (ground.body, _NO_WHEELS, vehicle.axle_to_front + params.mark_half_size, params.margin),
         )
-        if ground_hit >= 0 and (hit < 0 or ground_hit < hit):
-            hit = ground_hit
+        for marks, wheels, body_from, margin in checks:
+            if not marks.size:
+                continue
+            ground_hit = _first_ground_contact_step(
+                np.ascontiguousarray(marks, dtype=np.float64).reshape(-1, 2),
+                command.speed,
+                command.turn_rate,
+                params.step,
+                steps,
+                radius_bound,
+                body,
+                wheels,
+                params.mark_half_size,
+                margin,
+                body_from,
+            )
+            if ground_hit >= 0 and (hit < 0 or ground_hit < hit):
+                hit = ground_hit
     return params.step * hit if hit >= 0 else math.inf
+
+
+def _contact_points(vehicle: VehicleParams) -> FloatArray:
+    """Where the drive wheels and the caster touch the ground, in ``base_link`` (3, 2)."""
+    half_track = vehicle.track / 2.0
+    return np.array([[0.0, half_track], [0.0, -half_track], [-vehicle.caster_offset, 0.0]])
+
+
+_NO_WHEELS = np.zeros((0, 2))
+_CLOSER = 0.01  # [m] a wheel within reach of a mark may not come closer to it than this
 
 
 @compiled
@@ -145,19 +185,21 @@ def _ground_margins(
     wheels: FloatArray,
     mark_half: float,
     margin: float,
+    body_from: float,
 ) -> tuple[IntArray, FloatArray, FloatArray]:
-    """The marks within reach, and how far each reaches against the body and each wheel.
+    """The marks within reach, how far each reaches against the body, and its wheel gaps.
 
-    A mark is a cell: it touches the body (or a wheel's contact point) when its centre is
-    within half a cell of it, and the margin comes on top. Already touching at t = 0: not
-    checked (-1); grazing, within the margin at t = 0: exact contact only (half a cell);
-    else half a cell plus the margin.
+    A mark is a cell: it touches the body when its centre is within half a cell of it,
+    and the margin comes on top. Already touching the body at t = 0: not checked against
+    it (-1); grazing, within the margin at t = 0: exact contact only (half a cell); else
+    half a cell plus the margin. Against each wheel the mark's gap at t = 0 is kept: the
+    Chebyshev distance from the contact point (module docstring).
     """
     front, rear, half_width = body[0], body[1], body[2]
     touch = mark_half + margin
     near = np.empty(points.shape[0], dtype=np.intp)
     body_grow = np.empty(points.shape[0])
-    wheel_grow = np.empty((points.shape[0], wheels.shape[0]))
+    wheel_gap = np.empty((points.shape[0], wheels.shape[0]))
     count = 0
     bound2 = radius_bound * radius_bound
     for i in range(points.shape[0]):
@@ -165,23 +207,18 @@ def _ground_margins(
         if px * px + py * py > bound2:
             continue
         near[count] = i
-        # a mark is a cell: it touches the body when its centre is within half a cell
-        if _in_box(px, py, front + mark_half, rear + mark_half, half_width + mark_half):
+        if px <= body_from or _in_box(
+            px, py, front + mark_half, rear + mark_half, half_width + mark_half
+        ):
             body_grow[count] = -1.0
         elif _in_box(px, py, front + touch, rear + touch, half_width + touch):
             body_grow[count] = mark_half
         else:
             body_grow[count] = touch
         for w in range(wheels.shape[0]):
-            dx, dy = abs(px - wheels[w, 0]), abs(py - wheels[w, 1])
-            if dx <= mark_half and dy <= mark_half:
-                wheel_grow[count, w] = -1.0
-            elif dx <= touch and dy <= touch:
-                wheel_grow[count, w] = mark_half
-            else:
-                wheel_grow[count, w] = touch
+            wheel_gap[count, w] = max(abs(px - wheels[w, 0]), abs(py - wheels[w, 1]))
         count += 1
-    return near[:count], body_grow[:count], wheel_grow[:count]
+    return near[:count], body_grow[:count], wheel_gap[:count]
 
 
 @compiled
@@ -196,21 +233,27 @@ def _first_ground_contact_step(
     wheels: FloatArray,
     mark_half: float,
     margin: float,
+    body_from: float,
 ) -> int:
     """The first time step at which a ground mark touches a wheel or the body; -1: none.
 
     ``body`` holds the footprint's front, rear and half width; ``wheels`` the contact
-    points (n, 2) in base_link. Grazing marks (within the margin at t = 0) count only on
-    exact contact, as for obstacles; marks under the body at t = 0 are not checked against
-    it, nor marks already on a wheel against that wheel (module docstring).
+    points (n, 2) in base_link; marks at or behind ``body_from`` (x in base_link) at t = 0
+    are not checked against the body. Against the body, grazing marks (within the margin at
+    t = 0) count only on exact contact, as for obstacles, and marks under it at t = 0 not
+    at all. Against a wheel, a mark farther than half a cell plus the margin at t = 0
+    counts once it comes within that; a mark already within it (the wheel beside a line,
+    or on one) counts only if the motion brings the wheel closer to it, by more than
+    ``_CLOSER`` (module docstring): the wheel may move off or along it, not onto it.
     """
     front, rear, half_width = body[0], body[1], body[2]
+    touch = mark_half + margin
     n_wheels = wheels.shape[0]
-    near, body_grow, wheel_grow = _ground_margins(
-        points, radius_bound, body, wheels, mark_half, margin
+    near, body_grow, wheel_gap = _ground_margins(
+        points, radius_bound, body, wheels, mark_half, margin, body_from
     )
     count = near.size
-    for k in range(steps + 1):
+    for k in range(1, steps + 1):
         x, y, theta = _pose_at(speed, turn_rate, step * k)
         c, s = math.cos(theta), math.sin(theta)
         for j in range(count):
@@ -221,10 +264,9 @@ def _first_ground_contact_step(
             if grow >= 0.0 and _in_box(along, across, front + grow, rear + grow, half_width + grow):
                 return k
             for w in range(n_wheels):
-                half = wheel_grow[j, w]
-                if half >= 0.0 and (
-                    abs(along - wheels[w, 0]) <= half and abs(across - wheels[w, 1]) <= half
-                ):
+                gap = max(abs(along - wheels[w, 0]), abs(across - wheels[w, 1]))
+                before = wheel_gap[j, w]
+                if gap <= touch and (before > touch or gap < before - _CLOSER):
                     return k
     return -1
 
@@ -291,11 +333,11 @@ def guarded_command(
     vehicle: VehicleParams,
     params: GuardParams,
     max_turn_rate: float,
-    ground: FloatArray | None = None,
+    ground: GroundMarks | None = None,
 ) -> tuple[SteeringCommand, bool]:
     """The command if it is safe, else the nearest safe candidate (module docstring).
 
-    ``points``: obstacles, ``ground``: ground marks, both (n, 2) in base_link. Returns the
+    ``points``: obstacles, (n, 2) in base_link; ``ground``: the ground marks. Returns the
     command to send and whether the guard changed it.
     """
     if command.speed == 0.0 and command.turn_rate == 0.0:
@@ -303,8 +345,10 @@ def guarded_command(
     reach2 = params.reach * params.reach
     near = points[np.einsum("ij,ij->i", points, points) <= reach2]
     marks = None
-    if ground is not None and ground.size:
-        marks = ground[np.einsum("ij,ij->i", ground, ground) <= reach2]
+    if ground is not None:
+        marks = GroundMarks(
+            *(m[np.einsum("ij,ij->i", m, m) <= reach2] for m in (ground.wheels, ground.body))
+        )
     if first_contact(near, command, vehicle, params, marks) == math.inf:
         return command, False
     turn_rates = np.linspace(-max_turn_rate, max_turn_rate, params.turn_candidates)
@@ -318,12 +362,52 @@ def guarded_command(
             continue
         if first_contact(near, candidate, vehicle, params, marks) == math.inf:
             return candidate, True
+    if marks is not None and marks.wheels.size:
+        escape = _escape(command, near, marks, vehicle, params, turn_rates, candidates)
+        if escape is not None:
+            return escape, True
     return SteeringCommand(0.0, 0.0), True
+
+
+def _escape(
+    command: SteeringCommand,
+    near: FloatArray,
+    marks: GroundMarks,
+    vehicle: VehicleParams,
+    params: GuardParams,
+    turn_rates: FloatArray,
+    candidates: list[SteeringCommand],
+) -> SteeringCommand | None:
+    """A way off the marks a wheel stands among, when every candidate touched some mark.
+
+    A wheel that has come onto a line (or into a cluster of marks) touches some cell of it
+    whatever it does; frozen there, the vehicle would never leave. So the marks within
+    ``escape_radius`` of a contact point are left out, and the candidates are tried again,
+    with slow arcs forwards and backwards added: the first that touches nothing else (no
+    obstacle, no mark farther out) drives the wheel off. Obstacles are never left out.
+    """
+    wheels = _contact_points(vehicle)
+    gaps = np.abs(marks.wheels[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
+    if not (gaps <= params.escape_radius).any():
+        return None
+    farther = GroundMarks(marks.wheels[gaps > params.escape_radius], marks.body)
+    slow = [
+        SteeringCommand(sign * params.escape_speed, float(w))
+        for sign in (1.0, -1.0)
+        for w in sorted(turn_rates, key=lambda w: abs(w - command.turn_rate))
+    ]
+    for candidate in (*candidates, *slow):
+        if candidate.speed == 0.0 and candidate.turn_rate == 0.0:
+            continue
+        if first_contact(near, candidate, vehicle, params, farther) == math.inf:
+            return candidate
+    return None
 
 
 def load_kernels() -> None:
     """Compile (or load from numba's cache) the sweep now, not in the first guarded cycle."""
     _first_contact_step(np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, 0.5, 0.5, 0.5, 0.05)
-    _first_ground_contact_step(
-        np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, np.ones(3), np.zeros((3, 2)), 0.03, 0.05
-    )
+    for wheels in (np.zeros((3, 2)), _NO_WHEELS):
+        _first_ground_contact_step(
+            np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, np.ones(3), wheels, 0.03, 0.05, 0.0
+        )

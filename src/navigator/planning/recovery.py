@@ -17,11 +17,12 @@ direction is estimated from odometry as the bearing of the chord over the last
 turning on the spot and the recovery's own manoeuvres do not change it (the estimate is
 held through a recovery and its trail restarted after, so a sideways escape does not tilt
 it). Until 3 m have been driven it is the first pose's heading (the start faces the
-course). :func:`backward_penalty` blocks (POD raised to ``pod_scale``, distance 0, so
-passability 0 by eq. 2) every sector whose odometry bearing ``yaw + centre`` lies more than
-``back_angle_deg`` (100 deg) from it. With the vehicle headed along the course every
-sector is within 90 deg of it, so normal driving never sees the penalty; it bites once the
-vehicle has turned more than 10 deg away from the course (in a trap, in recovery).
+course). :func:`backward_penalty` blocks (POD raised to eq. 2's threshold POD, so
+passability 0, an obstacle 0.69 m from the laser) every sector whose odometry bearing
+``yaw + centre`` lies more than ``back_angle_deg`` (100 deg) from it. With the vehicle
+headed along the course every sector is within 90 deg of it, so normal driving never sees
+the penalty; it bites once the vehicle has turned more than 10 deg away from the course (in
+a trap, in recovery).
 
 **Progress monitor.** After Nav2's progress checker: a baseline pose is kept, and moved to
 the current pose whenever the displacement from it along the direction of travel reaches
@@ -701,24 +702,13 @@ BEHAVIOURS: dict[str, BehaviourFactory] = {
 class Recovery:
     """The progress monitor and the recovery sequence, one :meth:`update` per cycle.
 
-    Raises:
-        ValueError: a speed above the vehicle's top speed, or a trail too short for the
-            trap back-up (``recovery.<field>`` named).
+    The parameters' checks across sections (speeds within the vehicle's top speed, a trail
+    long enough for the trap back-up) are :class:`~navigator.config.NavigatorConfig`'s own,
+    so that a config file with such a value is refused with its file and line.
     """
 
     def __init__(self, params: RecoveryParams, config: NavigatorConfig) -> None:
-        top = config.vehicle.max_speed
-        for name in ("backup_speed", "go_on_speed"):
-            if getattr(params, name) > top:
-                msg = f"recovery.{name} must be <= the vehicle's top speed {top:.2f} m/s"
-                raise ValueError(msg)
         trap_backup = params.mouth_setback + config.vehicle.axle_to_front + params.mouth_clearance
-        if params.trail_length < trap_backup + params.backup_lookahead:
-            msg = (
-                f"recovery.trail_length must hold the trap back-up "
-                f"({trap_backup + params.backup_lookahead:g} m), got {params.trail_length}"
-            )
-            raise ValueError(msg)
         self.params = params
         self.config = config
         self._trap_backup = max(params.backup_distance, trap_backup)
