@@ -319,11 +319,17 @@ class NavigationManager:
     def ground_marks(self) -> GroundMarks:
         """The remembered camera marks on the ground near the vehicle, in ``base_link`` now."""
         guard, pose = self.params.guard, self.odometry.pose
+        paint = guard.wheel_mark_evidence
+
+        def marks(least: float | None, neighbours: int) -> FloatArray:
+            return self.map.ground_points(
+                pose, guard.reach, self._now, self.travelled, least, neighbours
+            )
+
         return GroundMarks(
-            self.map.ground_points(
-                pose, guard.reach, self._now, self.travelled, guard.wheel_mark_evidence
-            ),
-            self.map.ground_points(pose, guard.reach, self._now, self.travelled),
+            marks(paint, 0),  # the drive wheels: every cell mostly paint
+            marks(None, guard.body_neighbours),  # the front: patches wider than a line
+            marks(paint, guard.caster_neighbours),  # the caster: potholes, not lines
         )
 
     def on_vision(

@@ -206,3 +206,23 @@ def test_sector_pod_equals_the_vision_histogram_of_the_resampled_grid() -> None:
     expected = grid_pod(local.base_grid(GEOMETRY, pose, 0.1, 0.8), table)
     assert np.array_equal(local.sector_pod(table, pose, 0.1, 0.8), expected)
     assert expected.max() > 0.5  # the test sees something
+
+
+def test_wide_patches_are_told_from_lines() -> None:
+    """A 0.6 m pothole fills the 5 x 5 cells about its inner cells; a 7.6 cm line (here 2
+    cells wide, its most) fills at most 2 x 5 = 10 of them, below 16."""
+    local = LocalMap()
+    evidence = np.zeros(GEOMETRY.shape, np.float32)
+    xs, ys = GEOMETRY.cell_centres()
+    evidence[np.hypot(xs - 3.0, ys - 1.0) <= 0.3] = 1.0  # the pothole
+    evidence[(np.abs(ys + 1.5) <= 0.06) & (xs > 1.0)] = 1.0  # a line 2 cells wide
+    seen = np.ones(GEOMETRY.shape, np.bool_)
+    local.add_grid(EvidenceGrid(GEOMETRY, evidence, seen.astype(np.float32), seen), Pose2D(), 0, 0)
+    every = local.ground_points(Pose2D(), 6.0, 0.0, 0.0)
+    wide = local.ground_points(Pose2D(), 6.0, 0.0, 0.0, 0.5, 16)
+    assert np.any(np.abs(every[:, 1] + 1.5) < 0.1)  # the line is a mark
+    assert not np.any(np.abs(wide[:, 1] + 1.5) < 0.1)  # but not a wide one
+    inner = np.hypot(wide[:, 0] - 3.0, wide[:, 1] - 1.0)
+    assert wide.shape[0] > 40
+    assert np.all(inner <= 0.3)
+    assert np.any(inner <= 0.1)  # the pothole's middle is wide

@@ -131,9 +131,10 @@ def test_the_sweep_agrees_with_a_point_by_point_reference(
 NOTHING = np.empty((0, 2))
 
 
-def on_ground(points: np.ndarray, *, body: bool = True) -> GroundMarks:
-    """Marks that are paint for the wheels (and, with ``body``, for the front too)."""
-    return GroundMarks(points, points if body else NOTHING)
+def on_ground(points: np.ndarray, *, body: bool = True, wide: bool = True) -> GroundMarks:
+    """Marks that are paint for the wheels (with ``body`` for the front too, with ``wide``
+    for the caster too: a pothole rather than a line)."""
+    return GroundMarks(points, points if body else NOTHING, points if wide else NOTHING)
 
 
 def test_a_pothole_ahead_of_a_drive_wheel_is_reached_when_the_wheel_gets_there() -> None:
@@ -217,3 +218,15 @@ def test_a_low_box_ahead_seen_only_by_the_cameras_makes_the_guard_steer_or_stop(
     assert first_contact(NOTHING, safe, VEHICLE, PARAMS, on_ground(box)) == math.inf
     # and without the marks the guard would have let it through: the marks are what it saw
     assert guarded_command(command, NOTHING, VEHICLE, PARAMS, 1.5) == (command, False)
+
+
+def test_the_caster_may_cross_a_line_but_not_a_pothole() -> None:
+    # marks across the path 0.5 m behind the axle (under the body, between the drive
+    # wheels, which are behind them already): driving on at 1 m/s the caster (1 m behind
+    # the axle) reaches them after (0.5 - 0.03) m: 0.47 s, the 0.5 s step, if they are a
+    # pothole's (wide); a line's cells are no obstacle to the caster
+    across = np.column_stack((np.full(11, -0.5), np.linspace(-0.3, 0.3, 11)))
+    on = SteeringCommand(1.0, 0.0)
+    assert first_contact(NOTHING, on, VEHICLE, PARAMS, on_ground(across)) == pytest.approx(0.5)
+    line = on_ground(across, wide=False)
+    assert first_contact(NOTHING, on, VEHICLE, PARAMS, line) == math.inf

@@ -153,6 +153,7 @@ class LocalMap:
         self.base_grid(geometry, pose, 0.0, 0.0)
         self.obstacle_points(pose, 1.0, 0.0, 0.0)
         self.ground_points(pose, 1.0, 0.0, 0.0)
+        self.ground_points(pose, 1.0, 0.0, 0.0, 0.5, 1)
         _sector_pod(
             self._keys,
             self._state,
@@ -300,13 +301,19 @@ class LocalMap:
         stamp: float,
         travelled: float,
         min_evidence: float | None = None,
+        min_neighbours: int = 0,
     ) -> FloatArray:
         """Cell centres of remembered camera evidence within ``reach``, in base_link (n, 2).
 
-        ``min_evidence``: the least evidence a cell needs (default ``ground_evidence``).
+        ``min_evidence``: the least evidence a cell needs (default ``ground_evidence``);
+        ``min_neighbours``: with more than 0, only cells with that many such cells in the
+        5 x 5 block about them (wide patches, a pothole; not a 7.6 cm line, which covers
+        at most about 10 of the 25).
         """
         least = self.params.ground_evidence if min_evidence is None else min_evidence
-        return self._points(pose, reach, stamp, travelled, ground=True, least=least)
+        return self._points(
+            pose, reach, stamp, travelled, ground=True, least=least, neighbours=min_neighbours
+        )
 
     def _points(
         self,
@@ -317,6 +324,7 @@ class LocalMap:
         *,
         ground: bool,
         least: float = 0.0,
+        neighbours: int = 0,
     ) -> FloatArray:
         self._now(stamp, travelled)
         side = 2 * math.ceil(reach / self.params.cell_size) + 2
@@ -329,6 +337,7 @@ class LocalMap:
             self.params.cell_size,
             least,
             ground,
+            neighbours,
             out,
         )
         return out[:count]
@@ -529,9 +538,14 @@ def _read_points(
     cell: float,
     ground_evidence: float,
     ground: bool,
+    min_neighbours: int,
     out: FloatArray,
 ) -> int:
-    """Obstacle (``ground`` False) or ground-mark points within reach, in base_link."""
+    """Obstacle (``ground`` False) or ground-mark points within reach, in base_link.
+
+    With ``min_neighbours`` > 0 a ground mark counts only if that many marks (itself
+    included) lie within two cells of it, in a 5 x 5 block: a wide patch, not a line.
+    """
     px, py, yaw, reach = where[0], where[1], where[2], where[3]
     travelled, now, distance, max_age, mark_distance = (
         limits[0],
@@ -558,6 +572,10 @@ def _read_points(
                     and state[a, b, EVIDENCE] >= ground_evidence
                 ):
                     continue
+                if min_neighbours > 0 and (
+                    _marks_around(keys, state, limits, i, j, ground_evidence) < min_neighbours
+                ):
+                    continue
                 ox, oy = (i + 0.5) * cell, (j + 0.5) * cell
             elif (
                 travelled - state[a, b, HIT_PATH] <= distance
@@ -574,6 +592,27 @@ def _read_points(
             out[count, 0] = c * dx + s * dy
             out[count, 1] = -s * dx + c * dy
             count += 1
+    return count
+
+
+@compiled
+def _marks_around(
+    keys: IntArray, state: FloatArray, limits: FloatArray, i: int, j: int, least: float
+) -> int:
+    """How many remembered marks of evidence >= ``least`` lie in the 5 x 5 cells about (i, j)."""
+    travelled, now, distance, max_age = limits[0], limits[1], limits[2], limits[3]
+    mask = keys.shape[0] - 1
+    count = 0
+    for u in range(i - 2, i + 3):
+        for v in range(j - 2, j + 3):
+            a, b = u & mask, v & mask
+            if (
+                keys[a, b] == ((u + _KEY_OFFSET) << 32) | (v + _KEY_OFFSET)
+                and travelled - state[a, b, SEEN_PATH] <= distance
+                and now - state[a, b, SEEN_STAMP] <= max_age
+                and state[a, b, EVIDENCE] >= least
+            ):
+                count += 1
     return count
 
 

@@ -71,6 +71,8 @@ class GuardParams:
     turn_candidates: int = 9  # turning rates tried across +-max_turn_rate when one is needed
     mark_half_size: float = 0.03  # [m] half a map cell: a ground mark is a cell centre
     wheel_mark_evidence: float = 0.6  # marks the wheels keep off: cells mostly paint
+    caster_neighbours: int = 16  # of 25: a pothole's patch, which a 7.6 cm line never fills
+    body_neighbours: int = 0  # of 25 (0: every mark); 12 spares lines but let small boxes through
     escape_radius: float = 0.2  # [m] marks this near a wheel are left out to drive off them
     escape_speed: float = 0.3  # [m/s] of the slow arcs tried then
 
@@ -80,12 +82,20 @@ class GroundMarks:
     """Remembered camera marks near the vehicle, (n, 2) cell centres in ``base_link``.
 
     ``wheels``: cells of evidence at least ``GuardParams.wheel_mark_evidence`` (mostly
-    paint: a contact point within one is on the line or in the pothole); ``body``: every
-    remembered mark (the map's ``ground_evidence``, a third of the cell), for the front.
+    paint: a contact point within one is on the line or in the pothole), for the drive
+    wheels; ``caster``: those of them in a wide patch (``GuardParams.caster_neighbours``
+    in the 5 x 5 cells about them), for the caster, which may cross a line but not a
+    pothole (the judge's rules); ``body``: remembered marks (the map's ``ground_evidence``,
+    a third of the cell), for the front, which must not run into low debris. The front may
+    cross paint by the judge's rules, and ``GuardParams.body_neighbours`` = 12 (marks with
+    12 of the 25 cells about them marked: a line has 10 at most) would let it; but it let
+    small boxes' edges through too (2 of 4 debris courses tried ended in a collision), so
+    by default every mark counts.
     """
 
     wheels: FloatArray
     body: FloatArray
+    caster: FloatArray  # the wide ones among ``wheels``: a pothole, not a line
 
 
 def first_contact(
@@ -125,9 +135,11 @@ def first_contact(
         params.margin,
     )
     if ground is not None:
+        contact = _contact_points(vehicle)
         checks = (
             # the wheels, not the body: a contact point must not enter a cell of paint
-            (ground.wheels, _contact_points(vehicle), math.inf, 0.0),
+            (ground.wheels, contact[:2], math.inf, 0.0),
+            (ground.caster, contact[2:], math.inf, 0.0),
             # the front, with the margin: low debris
             (ground.body, _NO_WHEELS, vehicle.axle_to_front + params.mark_half_size, params.margin),
         )
@@ -347,7 +359,10 @@ def guarded_command(
     marks = None
     if ground is not None:
         marks = GroundMarks(
-            *(m[np.einsum("ij,ij->i", m, m) <= reach2] for m in (ground.wheels, ground.body))
+            *(
+                m[np.einsum("ij,ij->i", m, m) <= reach2]
+                for m in (ground.wheels, ground.body, ground.caster)
+            )
         )
     if first_contact(near, command, vehicle, params, marks) == math.inf:
         return command, False
@@ -390,7 +405,11 @@ def _escape(
     gaps = np.abs(marks.wheels[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
     if not (gaps <= params.escape_radius).any():
         return None
-    farther = GroundMarks(marks.wheels[gaps > params.escape_radius], marks.body)
+    away = gaps > params.escape_radius
+    caster_gaps = np.abs(marks.caster[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
+    farther = GroundMarks(
+        marks.wheels[away], marks.body, marks.caster[caster_gaps > params.escape_radius]
+    )
     slow = [
         SteeringCommand(sign * params.escape_speed, float(w))
         for sign in (1.0, -1.0)
@@ -407,7 +426,7 @@ def _escape(
 def load_kernels() -> None:
     """Compile (or load from numba's cache) the sweep now, not in the first guarded cycle."""
     _first_contact_step(np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, 0.5, 0.5, 0.5, 0.05)
-    for wheels in (np.zeros((3, 2)), _NO_WHEELS):
+    for wheels in (np.zeros((2, 2)), np.zeros((1, 2)), _NO_WHEELS):
         _first_ground_contact_step(
             np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, np.ones(3), wheels, 0.03, 0.05, 0.0
         )
