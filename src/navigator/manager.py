@@ -317,19 +317,26 @@ class NavigationManager:
         return points
 
     def ground_marks(self) -> GroundMarks:
-        """The remembered camera marks on the ground near the vehicle, in ``base_link`` now."""
-        guard, pose = self.params.guard, self.odometry.pose
+        """The remembered camera marks on the ground near the vehicle, in ``base_link`` now.
+
+        One read of the map gives every mark with its evidence and neighbours; the guard's
+        three kinds are told apart from those (:class:`~navigator.planning.guard.GroundMarks`).
+        """
+        guard = self.params.guard
         paint = guard.wheel_mark_evidence
-
-        def marks(least: float | None, neighbours: int) -> FloatArray:
-            return self.map.ground_points(
-                pose, guard.reach, self._now, self.travelled, least, neighbours
-            )
-
+        points, evidence, neighbours = self.map.ground_marks(
+            self.odometry.pose,
+            guard.reach,
+            self._now,
+            self.travelled,
+            self.config.mapping.ground_evidence,
+            paint,
+        )
+        wheels = evidence >= paint
         return GroundMarks(
-            marks(paint, 0),  # the drive wheels: every cell mostly paint
-            marks(None, guard.body_neighbours),  # the front: patches wider than a line
-            marks(paint, guard.caster_neighbours),  # the caster: potholes, not lines
+            points[wheels],  # the drive wheels: every cell mostly paint
+            points[neighbours >= guard.body_neighbours],  # the front: every mark, by default
+            points[wheels & (neighbours >= guard.caster_neighbours)],  # the caster: potholes
         )
 
     def on_vision(

@@ -153,7 +153,6 @@ class LocalMap:
         self.base_grid(geometry, pose, 0.0, 0.0)
         self.obstacle_points(pose, 1.0, 0.0, 0.0)
         self.ground_points(pose, 1.0, 0.0, 0.0)
-        self.ground_points(pose, 1.0, 0.0, 0.0, 0.5, 1)
         _sector_pod(
             self._keys,
             self._state,
@@ -292,7 +291,7 @@ class LocalMap:
 
         A return is its exact position; a marked cell is its centre.
         """
-        return self._points(pose, reach, stamp, travelled, ground=False)
+        return self._points(pose, reach, stamp, travelled)
 
     def ground_points(
         self,
@@ -311,21 +310,45 @@ class LocalMap:
         at most about 10 of the 25).
         """
         least = self.params.ground_evidence if min_evidence is None else min_evidence
-        return self._points(
-            pose, reach, stamp, travelled, ground=True, least=least, neighbours=min_neighbours
-        )
+        points, _, neighbours = self.ground_marks(pose, reach, stamp, travelled, least, least)
+        return points if min_neighbours <= 0 else points[neighbours >= min_neighbours]
 
-    def _points(
+    def ground_marks(
         self,
         pose: Pose2D,
         reach: float,
         stamp: float,
         travelled: float,
-        *,
-        ground: bool,
-        least: float = 0.0,
-        neighbours: int = 0,
-    ) -> FloatArray:
+        least: float,
+        wide_least: float,
+    ) -> tuple[FloatArray, Float32Array, IntArray]:
+        """Every remembered camera mark of evidence >= ``least`` within ``reach``, in one read.
+
+        Returns the cell centres in base_link (n, 2), each cell's evidence, and, for the
+        cells of evidence >= ``wide_least``, how many such cells lie in the 5 x 5 block
+        about it (0 for the others): what the guard's three kinds of marks are told apart
+        by, without reading the map three times.
+        """
+        self._now(stamp, travelled)
+        side = 2 * math.ceil(reach / self.params.cell_size) + 2
+        points = np.empty((side * side, 2))
+        evidence = np.empty(side * side, dtype=np.float32)
+        neighbours = np.empty(side * side, dtype=np.intp)
+        count = _read_marks(
+            self._keys,
+            self._state,
+            self._limits(),
+            np.array([pose.x, pose.y, pose.yaw, reach]),
+            self.params.cell_size,
+            least,
+            wide_least,
+            points,
+            evidence,
+            neighbours,
+        )
+        return points[:count], evidence[:count], neighbours[:count]
+
+    def _points(self, pose: Pose2D, reach: float, stamp: float, travelled: float) -> FloatArray:
         self._now(stamp, travelled)
         side = 2 * math.ceil(reach / self.params.cell_size) + 2
         out = np.empty((side * side, 2))
@@ -335,9 +358,6 @@ class LocalMap:
             self._limits(),
             np.array([pose.x, pose.y, pose.yaw, reach]),
             self.params.cell_size,
-            least,
-            ground,
-            neighbours,
             out,
         )
         return out[:count]
@@ -536,16 +556,9 @@ def _read_points(
     limits: FloatArray,
     where: FloatArray,
     cell: float,
-    ground_evidence: float,
-    ground: bool,
-    min_neighbours: int,
     out: FloatArray,
 ) -> int:
-    """Obstacle (``ground`` False) or ground-mark points within reach, in base_link.
-
-    With ``min_neighbours`` > 0 a ground mark counts only if that many marks (itself
-    included) lie within two cells of it, in a 5 x 5 block: a wide patch, not a line.
-    """
+    """Remembered laser returns (exact) and marks (cell centres) within reach, in base_link."""
     px, py, yaw, reach = where[0], where[1], where[2], where[3]
     travelled, now, distance, max_age, mark_distance = (
         limits[0],
@@ -565,19 +578,7 @@ def _read_points(
             b = j & mask
             if keys[a, b] != ((i + _KEY_OFFSET) << 32) | (j + _KEY_OFFSET):
                 continue
-            if ground:
-                if not (
-                    travelled - state[a, b, SEEN_PATH] <= distance
-                    and now - state[a, b, SEEN_STAMP] <= max_age
-                    and state[a, b, EVIDENCE] >= ground_evidence
-                ):
-                    continue
-                if min_neighbours > 0 and (
-                    _marks_around(keys, state, limits, i, j, ground_evidence) < min_neighbours
-                ):
-                    continue
-                ox, oy = (i + 0.5) * cell, (j + 0.5) * cell
-            elif (
+            if (
                 travelled - state[a, b, HIT_PATH] <= distance
                 and now - state[a, b, HIT_STAMP] <= max_age
             ):
@@ -591,6 +592,55 @@ def _read_points(
                 continue
             out[count, 0] = c * dx + s * dy
             out[count, 1] = -s * dx + c * dy
+            count += 1
+    return count
+
+
+@compiled
+def _read_marks(
+    keys: IntArray,
+    state: FloatArray,
+    limits: FloatArray,
+    where: FloatArray,
+    cell: float,
+    least: float,
+    wide_least: float,
+    out: FloatArray,
+    out_evidence: Float32Array,
+    out_neighbours: IntArray,
+) -> int:
+    """Camera marks of evidence >= ``least`` within reach: centres, evidence, neighbours."""
+    px, py, yaw, reach = where[0], where[1], where[2], where[3]
+    travelled, now, distance, max_age = limits[0], limits[1], limits[2], limits[3]
+    mask = keys.shape[0] - 1
+    inv = 1.0 / cell
+    c, s = math.cos(yaw), math.sin(yaw)
+    count = 0
+    reach2 = reach * reach
+    for i in range(math.floor((px - reach) * inv), math.floor((px + reach) * inv) + 1):
+        a = i & mask
+        for j in range(math.floor((py - reach) * inv), math.floor((py + reach) * inv) + 1):
+            b = j & mask
+            if keys[a, b] != ((i + _KEY_OFFSET) << 32) | (j + _KEY_OFFSET):
+                continue
+            evidence = state[a, b, EVIDENCE]
+            if not (
+                travelled - state[a, b, SEEN_PATH] <= distance
+                and now - state[a, b, SEEN_STAMP] <= max_age
+                and evidence >= least
+            ):
+                continue
+            dx, dy = (i + 0.5) * cell - px, (j + 0.5) * cell - py
+            if dx * dx + dy * dy > reach2:
+                continue
+            out[count, 0] = c * dx + s * dy
+            out[count, 1] = -s * dx + c * dy
+            out_evidence[count] = evidence
+            out_neighbours[count] = (
+                _marks_around(keys, state, limits, i, j, wide_least)
+                if evidence >= wide_least
+                else 0
+            )
             count += 1
     return count
 

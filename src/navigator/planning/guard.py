@@ -72,7 +72,7 @@ class GuardParams:
     mark_half_size: float = 0.03  # [m] half a map cell: a ground mark is a cell centre
     wheel_mark_evidence: float = 0.6  # marks the wheels keep off: cells mostly paint
     caster_neighbours: int = 16  # of 25: a pothole's patch, which a 7.6 cm line never fills
-    body_neighbours: int = 0  # of 25 (0: every mark); 12 spares lines but let small boxes through
+    body_neighbours: int = 0  # of 25 cells mostly paint (0: every mark); 12 let small boxes through
     escape_radius: float = 0.2  # [m] marks this near a wheel are left out to drive off them
     escape_speed: float = 0.3  # [m/s] of the slow arcs tried then
 
