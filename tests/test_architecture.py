@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "navigator"
-CORE = ("fusion", "planning", "control")
+CORE = ("fusion", "planning", "control", "mapping")
 FORBIDDEN = {"matplotlib", "rerun", "yaml", "serial", "socket", "socketserver", "pymodbus", "cv2"}
 # What the core may import of the project itself (docs/architecture.md, module map).
 CORE_MAY_USE = {"types", "config", "registry", "jit", "geometry", "perception", *CORE}
