@@ -392,7 +392,9 @@ class LocalMap:
 # Slots are addressed by (i mod n, j mod n); a slot is taken over by a write to another
 # cell (its observations of the old cell are dropped), and read only for its own cell.
 # The slot logic is written out in each kernel: numba did not inline a compiled helper
-# taking the arrays (they are passed field by field), and the calls cost 90 % of a read.
+# taking the arrays (they are passed field by field). With nine arrays the calls cost 90 %
+# of a read; one helper taking the two arrays and returning flags still made the reads
+# 10-100 % slower (measured 2026-12-17, alternating, 4 rounds), so the near-copies stay.
 
 
 @compiled

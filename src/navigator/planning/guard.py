@@ -317,13 +317,7 @@ def _first_contact_step(
             )
             count += 1
     for k in range(steps + 1):
-        t = step * k
-        theta = turn_rate * t
-        if abs(turn_rate) < 1e-9:
-            x, y = speed * t, 0.0
-        else:
-            radius = speed / turn_rate
-            x, y = radius * math.sin(theta), radius * (1.0 - math.cos(theta))
+        x, y, theta = _pose_at(speed, turn_rate, step * k)
         c, s = math.cos(theta), math.sin(theta)
         for j in range(count):
             dx, dy = points[near[j], 0] - x, points[near[j], 1] - y
