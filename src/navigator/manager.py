@@ -174,8 +174,7 @@ class _Stamped:
 @dataclass(frozen=True, slots=True)
 class _StampedScan:
     stamp: float
-    histogram: PolarHistogram
-    analysis: LaserHistogram  # unknown sectors, valid share, field of view
+    analysis: LaserHistogram  # the histogram, unknown sectors, valid share, field of view
 
 
 class NavigationManager:
@@ -258,8 +257,7 @@ class NavigationManager:
     def on_scan(self, scan: LaserScan) -> PolarHistogram:
         """A laser scan (stamped when it was taken); returns its histogram."""
         analysis = self.histogrammer.analyse(scan)
-        histogram = analysis.histogram
-        self._laser = _StampedScan(scan.stamp, histogram, analysis)
+        self._laser = _StampedScan(scan.stamp, analysis)
         # every return in the odometry frame, once, at the pose of the scan's time: the map
         # keeps those within reach (less the target's, when following)
         pose, travelled = self.pose_at(scan.stamp)
@@ -269,7 +267,7 @@ class NavigationManager:
         if self.mode == Mode.LEADER:
             kept &= ~self._track(scan, valid, points)[valid]
         self.map.add_returns(points[kept], scan.stamp, travelled)
-        return histogram
+        return analysis.histogram
 
     def _track(self, scan: LaserScan, valid: BoolArray, points_odom: FloatArray) -> BoolArray:
         """Update the target track with the scan; returns the beams that show the target.
@@ -385,8 +383,7 @@ class NavigationManager:
             return self.odometry.pose, self.travelled
         if stamp <= poses[0][0]:
             return poses[0][1], poses[0][2]
-        stamps = [entry[0] for entry in poses]
-        i = bisect.bisect_right(stamps, stamp)
+        i = bisect.bisect_right(poses, stamp, key=_stamp_of)
         (t0, a, d0), (t1, b, d1) = poses[i - 1], poses[i]
         f = (stamp - t0) / (t1 - t0)
         dyaw = math.remainder(b.yaw - a.yaw, math.tau)
@@ -404,7 +401,11 @@ class NavigationManager:
         return PolarHistogram(self._grid_table.layout.centres, pod)
 
     def map_grid(self) -> VisionHistogram:
-        """The local map in the vision grid's geometry now, and its histogram (for figures)."""
+        """The local map in the vision grid's geometry now, with its histogram and seen share.
+
+        The cycle reads the POD straight from the map (:meth:`map_histogram`); this builds
+        the grid, for the seen fraction of unknown laser sectors and for figures.
+        """
         grid = self.map.base_grid(
             self._grid_geometry, self.odometry.pose, self._now, self.travelled
         )
@@ -440,7 +441,7 @@ class NavigationManager:
         if encoder_age > p.encoder_stale:
             note = f"encoders stale ({encoder_age:.2f} s > {p.encoder_stale} s): stop"
             return replace(base, note=note)
-        base = replace(base, laser=self._laser.histogram)
+        base = replace(base, laser=self._laser.analysis.histogram)
         if target is not None:
             return self._follow(base, target)
         return self._autonomous(base, self._laser, now, camera_age)
@@ -450,8 +451,8 @@ class NavigationManager:
     ) -> CycleResult:
         """The fused cycle (autonomous mode), with fresh laser and encoders."""
         p = self.params
-        laser = scan.histogram
         analysis = scan.analysis
+        laser = analysis.histogram
         fresh = self._vision is not None and camera_age <= p.camera_stale
         vision: PolarHistogram | None = None
         notes: list[str] = []
@@ -594,6 +595,10 @@ class NavigationManager:
         if guarded:
             note += f"; {GUARD_NOTE}"
         return replace(base, command=command, note=note, guarded=guarded)
+
+
+def _stamp_of(entry: tuple[float, Pose2D, float]) -> float:
+    return entry[0]
 
 
 @compiled
