@@ -59,24 +59,24 @@ def _base_returns(
     return points[:count]
 
 
-def _joined(plan_reason: str, caps: tuple[SpeedCap, ...]) -> str:
-    return "; ".join((plan_reason, *(cap.reason for cap in caps)))
-
-
 @dataclass(frozen=True, slots=True)
 class LaserDecision:
     """One scan's laser histogram, the planner's result on it, and the capped command."""
 
-    laser: PolarHistogram  # what the planner was given (unknown sectors blocked)
+    analysis: LaserHistogram  # the scan's histogram, unknown sectors, validity, view
     result: PlanResult  # the planner's own command and reason
-    analysis: LaserHistogram
     command: SteeringCommand  # the command to send: ``result.command`` under ``caps``
     caps: tuple[SpeedCap, ...]
 
     @property
+    def laser(self) -> PolarHistogram:
+        """The laser histogram (unknown sectors blocked), as the planner was given it."""
+        return self.analysis.histogram
+
+    @property
     def reason(self) -> str:
         """The planner's reason, then every cap applied."""
-        return _joined(self.result.reason, self.caps)
+        return "; ".join((self.result.reason, *(cap.reason for cap in self.caps)))
 
 
 class ScanPipeline:
@@ -121,7 +121,7 @@ class ScanPipeline:
         laser = self.histogrammer.analyse(scan)
         result = self.planner.plan(laser.histogram)
         command, caps = self.capped(scan, laser, result)
-        return LaserDecision(laser.histogram, result, laser, command, caps)
+        return LaserDecision(laser, result, command, caps)
 
 
 @dataclass(frozen=True, slots=True)
@@ -165,20 +165,10 @@ class VisionFrontEnd:
 
 
 @dataclass(frozen=True, slots=True)
-class FusedDecision:
-    """One fused cycle: both histograms, what vision saw, the planner's result, the caps."""
+class FusedDecision(LaserDecision):
+    """One fused cycle: the laser decision's parts, and what vision saw."""
 
-    laser: PolarHistogram
-    vision: VisionOutput | None  # None: no frames given
-    result: PlanResult  # the planner's own command and reason
-    analysis: LaserHistogram
-    command: SteeringCommand  # the command to send: ``result.command`` under ``caps``
-    caps: tuple[SpeedCap, ...]
-
-    @property
-    def reason(self) -> str:
-        """The planner's reason, then every cap applied."""
-        return _joined(self.result.reason, self.caps)
+    vision: VisionOutput | None = None  # None: no frames given
 
 
 class FusedPipeline:
@@ -205,4 +195,4 @@ class FusedPipeline:
             fused = fuse_histograms(laser.histogram, vision.histogram.histogram)
         result = self.laser.planner.plan(fused)
         command, caps = self.laser.capped(scan, laser, result)
-        return FusedDecision(laser.histogram, vision, result, laser, command, caps)
+        return FusedDecision(laser, result, command, caps, vision)
