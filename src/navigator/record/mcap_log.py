@@ -796,9 +796,12 @@ class McapRecorder:
         )
 
     def _state_message(self, stamp: float, before: str, after: str, reason: str) -> None:
-        values = (*header(stamp, BASE_FRAME), stamp, str(before), str(after), reason)
-        self._write(self._states, values, stamp)
+        self._write_state(stamp, str(before), str(after), reason)
         self._state = RunState(after)
+
+    def _write_state(self, stamp: float, before: str, after: str, reason: str) -> None:
+        values = (*header(stamp, BASE_FRAME), stamp, before, after, reason)
+        self._write(self._states, values, stamp)
 
     def _write_cycle(self, cycle: CycleResult, odometry: Pose2D) -> None:
         if cycle.state != self._state:
@@ -808,14 +811,9 @@ class McapRecorder:
             # A recovery phase is logged as a state of its own, "recovery:<phase>", with the
             # cycle's note as the reason (docs/logging.md); it is not a run state.
             before, after = self._recovery, str(cycle.recovery)
-            values = (
-                *header(cycle.stamp, BASE_FRAME),
-                cycle.stamp,
-                f"{RECOVERY_PREFIX}{before}",
-                f"{RECOVERY_PREFIX}{after}",
-                cycle.note,
+            self._write_state(
+                cycle.stamp, f"{RECOVERY_PREFIX}{before}", f"{RECOVERY_PREFIX}{after}", cycle.note
             )
-            self._write(self._states, values, cycle.stamp)
             self._recovery = after
         now = cycle.stamp
         self._write(self._decisions, self._decision(cycle), now)
