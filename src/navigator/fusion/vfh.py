@@ -164,8 +164,6 @@ class LaserHistogram:
     outside: BoolArray
     valid_fraction: float
     field_of_view: tuple[float, float]
-    look_ahead: float  # [m] and
-    pod_scale: float  # ... k of eq. 1, for :attr:`returns`
 
     @property
     def narrow(self) -> bool:
@@ -174,8 +172,11 @@ class LaserHistogram:
 
     @property
     def returns(self) -> PolarHistogram:
-        """Eq. 1 of the returns alone: unknown sectors 0, as free ones (made on demand)."""
-        pod = np.maximum(self.pod_scale - (self.pod_scale / self.look_ahead) * self.closest, 0.0)
+        """Eq. 1 of the returns alone: unknown sectors 0, as free ones (made on demand).
+
+        Every other sector's POD is already that (eq. 1 of its closest return, or 0).
+        """
+        pod = np.where(self.unknown, 0.0, self.histogram.values)
         return PolarHistogram(self.histogram.centres, pod)
 
 
@@ -225,8 +226,6 @@ def analyse_scan(
         outside=table.outside,
         valid_fraction=valid / scan.ranges.size,
         field_of_view=table.field_of_view,
-        look_ahead=params.look_ahead,
-        pod_scale=params.pod_scale,
     )
 
 
