@@ -70,15 +70,11 @@ from navigator.fusion.grid_vfh import VisionHistogram, grid_histogram, grid_sect
 from navigator.fusion.vfh import LaserHistogram, LaserHistogrammer, fuse_histograms
 from navigator.geometry.frames import base_from_world, world_from_base
 from navigator.geometry.grid import grid_from_params
+from navigator.jit import compiled
 from navigator.mapping.local_map import LocalMap
 from navigator.perception import segmentation
 from navigator.perception.odometry import Odometry
-from navigator.perception.segmentation import (
-    Segment,
-    segment_scan,
-    valid_beams,
-    world_from_scan,
-)
+from navigator.perception.segmentation import Segment, segment_scan, valid_beams
 from navigator.perception.tracking import TargetEstimate, TargetTracker
 from navigator.planning import PlanResult, clearance, guard, make_planner
 from navigator.planning.caps import capped, history_free_caps
@@ -207,6 +203,9 @@ class NavigationManager:
         guard.load_kernels()
         clearance.load_kernels()
         segmentation.load_kernels()
+        ranges = np.ones(1)
+        ranges.setflags(write=False)  # as a LaserScan holds them
+        _odom_from_scan(ranges, np.ones(1, dtype=np.bool_), 0.0, 0.1, np.zeros(6), np.empty((1, 2)))
         self.state = RunState.IDLE
         self.transitions: list[Transition] = []
         self._laser: _StampedScan | None = None
@@ -263,7 +262,7 @@ class NavigationManager:
         # keeps those within reach (less the target's, when following)
         pose, travelled = self.pose_at(scan.stamp)
         valid = valid_beams(scan)
-        points = world_from_scan(scan, valid, self.config.laser, pose)
+        points = self._odom_points(scan, valid, pose)
         kept = scan.ranges[valid] <= self.config.mapping.laser_reach
         if self.mode == Mode.LEADER:
             kept &= ~self._track(scan, valid, points)[valid]
@@ -291,6 +290,20 @@ class NavigationManager:
         offsets = points_odom - np.array(estimate.position)
         near: BoolArray = np.einsum("ij,ij->i", offsets, offsets) <= reach * reach
         return near
+
+    def _odom_points(self, scan: LaserScan, valid: BoolArray, pose: Pose2D) -> FloatArray:
+        """The ``valid`` returns of ``scan`` seen from ``pose``, in odom, (n, 2), in beam order."""
+        mount = self.config.laser
+        points = np.empty((int(np.count_nonzero(valid)), 2))
+        _odom_from_scan(
+            scan.ranges,
+            valid,
+            scan.angle_min,
+            scan.angle_increment,
+            np.array([mount.x, mount.y, mount.yaw, pose.x, pose.y, pose.yaw]),
+            points,
+        )
+        return points
 
     def guard_points(self, target: TargetEstimate | None = None) -> FloatArray:
         """The remembered obstacle points, in ``base_link`` now, less those of ``target``."""
@@ -586,3 +599,37 @@ class NavigationManager:
 
 def _stamp_of(entry: tuple[float, Pose2D, float]) -> float:
     return entry[0]
+
+
+@compiled
+def _odom_from_scan(
+    ranges: FloatArray,
+    seen: BoolArray,
+    angle_min: float,
+    angle_increment: float,
+    frames: FloatArray,
+    out: FloatArray,
+) -> None:
+    """The ``seen`` returns in the odometry frame: through ``laser2base``, then the pose.
+
+    ``frames`` holds the laser mount (x, y, yaw) in ``base_link`` and the vehicle's pose
+    (x, y, yaw) in the odometry frame.
+    """
+    mount_x, mount_y, mount_yaw, x, y, yaw = (
+        frames[0],
+        frames[1],
+        frames[2],
+        frames[3],
+        frames[4],
+        frames[5],
+    )
+    c, s = math.cos(yaw), math.sin(yaw)
+    n = 0
+    for i in range(ranges.size):
+        if seen[i]:
+            angle = (angle_min + angle_increment * i) + mount_yaw
+            base_x = mount_x + ranges[i] * math.cos(angle)
+            base_y = mount_y + ranges[i] * math.sin(angle)
+            out[n, 0] = x + c * base_x - s * base_y
+            out[n, 1] = y + s * base_x + c * base_y
+            n += 1

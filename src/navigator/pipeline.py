@@ -29,8 +29,7 @@ from navigator.fusion.grid_vfh import (
     sector_seen_fraction,
 )
 from navigator.fusion.vfh import LaserHistogram, LaserHistogrammer, fuse_histograms, sector_layout
-from navigator.perception import segmentation
-from navigator.perception.segmentation import valid_beams, world_from_scan
+from navigator.jit import compiled
 from navigator.perception.vision import VisionPipeline, VisionResult
 from navigator.planning import PlanResult, clearance, make_planner
 from navigator.planning.caps import SpeedCap, capped, history_free_caps
@@ -40,9 +39,24 @@ from navigator.types import (
     FloatArray,
     LaserScan,
     PolarHistogram,
-    Pose2D,
     SteeringCommand,
 )
+
+
+@compiled
+def _base_returns(
+    ranges: FloatArray, directions: FloatArray, range_min: float, x: float, y: float
+) -> FloatArray:
+    """(n, 2) ``(x, y) + r (cos, sin)`` of the beams with a return (finite, >= range_min)."""
+    points = np.empty((ranges.size, 2))
+    count = 0
+    for i in range(ranges.size):
+        r = ranges[i]
+        if range_min <= r < np.inf:  # False for NaN and inf
+            points[count, 0] = x + r * directions[i, 0]
+            points[count, 1] = y + r * directions[i, 1]
+            count += 1
+    return points[:count]
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,11 +87,23 @@ class ScanPipeline:
         self.histogrammer = LaserHistogrammer(config.vfh, config.laser, config.laser_validity)
         self.planner = make_planner(planner, config)
         clearance.load_kernels()
-        segmentation.load_kernels()
+        self._beams: dict[tuple[int, float, float], FloatArray] = {}  # memo: base directions
+        _base_returns(np.ones(1), np.ones((1, 2)), 0.0, 0.0, 0.0)  # compile now, not mid-run
 
     def returns(self, scan: LaserScan) -> FloatArray:
-        """The scan's returns (n, 2) in ``base_link``: the side clearance's obstacles."""
-        return world_from_scan(scan, valid_beams(scan), self.config.laser, Pose2D())
+        """The scan's returns (n, 2) in ``base_link``: the side clearance's obstacles.
+
+        :func:`~navigator.perception.segmentation.scan_points` of the valid beams, in one
+        compiled pass with the beams' directions kept per scan geometry (this is per cycle).
+        """
+        key = (scan.ranges.size, scan.angle_min, scan.angle_increment)
+        directions = self._beams.get(key)
+        if directions is None:
+            angles = scan.angles() + self.config.laser.yaw
+            directions = np.column_stack((np.cos(angles), np.sin(angles)))
+            self._beams[key] = directions
+        mount = self.config.laser
+        return _base_returns(scan.ranges, directions, scan.range_min, mount.x, mount.y)
 
     def capped(
         self, scan: LaserScan, laser: LaserHistogram, result: PlanResult

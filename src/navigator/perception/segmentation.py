@@ -49,7 +49,7 @@ import numpy as np
 
 from navigator.config import LaserMount
 from navigator.jit import compiled
-from navigator.types import BoolArray, FloatArray, IntArray, LaserScan, Pose2D
+from navigator.types import BoolArray, FloatArray, IntArray, LaserScan
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,59 +211,3 @@ def load_kernels() -> None:
         np.empty(2, dtype=np.intp),
         np.empty((2, 7)),
     )
-    _world_from_scan(ranges, np.ones(2, dtype=np.bool_), 0.0, 0.1, np.zeros(6), np.empty((2, 2)))
-
-
-def world_from_scan(
-    scan: LaserScan, valid: BoolArray, mount: LaserMount, pose: Pose2D
-) -> FloatArray:
-    """The ``valid`` returns of ``scan`` (n, 2), in beam order, in the frame ``pose`` is in.
-
-    Through ``laser2base`` (``mount``), then the vehicle's ``pose``: the odometry frame for
-    the manager's local map, ``base_link`` itself with ``Pose2D()``. One compiled pass (it
-    runs every scan).
-    """
-    points = np.empty((int(np.count_nonzero(valid)), 2))
-    _world_from_scan(
-        scan.ranges,
-        valid,
-        scan.angle_min,
-        scan.angle_increment,
-        np.array([mount.x, mount.y, mount.yaw, pose.x, pose.y, pose.yaw]),
-        points,
-    )
-    return points
-
-
-@compiled
-def _world_from_scan(
-    ranges: FloatArray,
-    seen: BoolArray,
-    angle_min: float,
-    angle_increment: float,
-    frames: FloatArray,
-    out: FloatArray,
-) -> None:
-    """The ``seen`` returns in the world frame: through ``laser2base``, then the pose.
-
-    ``frames`` holds the laser mount (x, y, yaw) in ``base_link`` and the vehicle's pose
-    (x, y, yaw) in the world frame.
-    """
-    mount_x, mount_y, mount_yaw, x, y, yaw = (
-        frames[0],
-        frames[1],
-        frames[2],
-        frames[3],
-        frames[4],
-        frames[5],
-    )
-    c, s = math.cos(yaw), math.sin(yaw)
-    n = 0
-    for i in range(ranges.size):
-        if seen[i]:
-            angle = (angle_min + angle_increment * i) + mount_yaw
-            base_x = mount_x + ranges[i] * math.cos(angle)
-            base_y = mount_y + ranges[i] * math.sin(angle)
-            out[n, 0] = x + c * base_x - s * base_y
-            out[n, 1] = y + s * base_x + c * base_y
-            n += 1
