@@ -95,6 +95,9 @@ class ScanPipeline:
 
         :func:`~navigator.perception.segmentation.scan_points` of the valid beams, in one
         compiled pass with the beams' directions kept per scan geometry (this is per cycle).
+        The manager's pass (``manager._odom_from_scan``) computes the directions each scan;
+        serving ``decide`` with it instead made ``bench core`` 1.02-1.18x slower (median of
+        4 alternating rounds, 2026-12-17), so the two stay.
         """
         key = (scan.ranges.size, scan.angle_min, scan.angle_increment)
         directions = self._beams.get(key)
