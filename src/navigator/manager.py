@@ -372,23 +372,25 @@ class NavigationManager:
         """
         guard = self.params.guard
         paint = guard.wheel_mark_evidence
-        points, evidence, neighbours = self.map.ground_marks(
+        points, evidence, neighbours, by_wide = self.map.ground_marks(
             self.odometry.pose,
             guard.reach,
             self._now,
             self.travelled,
             self.config.mapping.ground_evidence,
             paint,
+            guard.caster_neighbours,
         )
         if obstacles.shape[0] and points.shape[0]:
             mount = self.config.laser
             kept = ~in_shadow(points, obstacles, (mount.x, mount.y), RETURN_RADIUS, SHADOW_MARGIN)
             points, evidence, neighbours = points[kept], evidence[kept], neighbours[kept]
+            by_wide = by_wide[kept]
         wheels = evidence >= paint
         return GroundMarks(
             points[wheels],  # the drive wheels: every cell mostly paint
             points[neighbours >= guard.body_neighbours],  # the front: every mark, by default
-            points[wheels & (neighbours >= guard.caster_neighbours)],  # the caster: potholes
+            points[wheels & by_wide],  # the caster: potholes, with their rims
         )
 
     def on_vision(

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from navigator.config import MapParams
 from navigator.geometry.frames import base_from_world, world_from_base
 from navigator.mapping.local_map import LocalMap
+from navigator.planning.guard import GuardParams
 from navigator.types import EvidenceGrid, GridGeometry, Pose2D
 
 # The vision grid's geometry: 90 x 168 cells of 6 cm, x in [0, 5.4], y in [-5.04, 5.04].
@@ -226,6 +227,39 @@ def test_wide_patches_are_told_from_lines() -> None:
     assert wide.shape[0] > 40
     assert np.all(inner <= 0.3)
     assert np.any(inner <= 0.1)  # the pothole's middle is wide
+
+
+def test_the_casters_marks_take_in_the_rim_that_the_wide_test_leaves_out() -> None:
+    """The judge ends a run with the caster anywhere inside the 0.30 m disc, so the caster
+    must keep off every cell of it that the drive wheels keep off. The wide test (16 of
+    25) drops the rim: a cell at 0.27 m on an axis has 14 of the 25 cells about it inside
+    (columns at 0.15 and 0.21 m: 5 each; at 0.27 m: 4; at 0.33 and 0.39 m: none), so the
+    wide cells alone leave a ring, which the caster met on generated autonomous seeds 13,
+    90 and 181. Every mark in the 5 x 5 block of a wide cell is the whole disc; a line
+    (2 cells wide: 10 of 25 at most) has no wide cell and stays out."""
+    local = LocalMap()
+    evidence = np.zeros(GEOMETRY.shape, np.float32)
+    xs, ys = GEOMETRY.cell_centres()
+    centre = (3.0, 1.0)
+    disc = np.hypot(xs - centre[0], ys - centre[1]) <= 0.3
+    evidence[disc] = 1.0
+    evidence[(np.abs(ys + 1.5) <= 0.06) & (xs > 1.0)] = 1.0
+    seen = np.ones(GEOMETRY.shape, np.bool_)
+    local.add_grid(EvidenceGrid(GEOMETRY, evidence, seen.astype(np.float32), seen), Pose2D(), 0, 0)
+    guard = GuardParams()
+    paint = guard.wheel_mark_evidence
+    points, _, neighbours, by_wide = local.ground_marks(
+        Pose2D(), 6.0, 0.0, 0.0, paint, paint, guard.caster_neighbours
+    )
+
+    def cells(marks: np.ndarray) -> set[tuple[float, float]]:
+        return {(round(x, 2), round(y, 2)) for x, y in marks}
+
+    pothole = {(round(x, 2), round(y, 2)) for x, y in zip(xs[disc], ys[disc], strict=True)}
+    wide = cells(points[neighbours >= guard.caster_neighbours])
+    assert wide < pothole
+    assert (3.27, 0.99) in pothole - wide  # the rim cell on the +x axis
+    assert cells(points[by_wide]) == pothole
 
 
 def test_blocked_cells_flag_returns_marks_and_paint_in_a_rotated_frame() -> None:

@@ -315,7 +315,7 @@ class LocalMap:
         at most about 10 of the 25).
         """
         least = self.params.ground_evidence if min_evidence is None else min_evidence
-        points, _, neighbours = self.ground_marks(pose, reach, stamp, travelled, least, least)
+        points, _, neighbours, _ = self.ground_marks(pose, reach, stamp, travelled, least, least)
         return points if min_neighbours <= 0 else points[neighbours >= min_neighbours]
 
     def ground_marks(
@@ -326,19 +326,25 @@ class LocalMap:
         travelled: float,
         least: float,
         wide_least: float,
-    ) -> tuple[FloatArray, Float32Array, IntArray]:
+        wide_count: int = 25,
+    ) -> tuple[FloatArray, Float32Array, IntArray, BoolArray]:
         """Every remembered camera mark of evidence >= ``least`` within ``reach``, in one read.
 
         Returns the cell centres in base_link (n, 2), each cell's evidence, and, for the
         cells of evidence >= ``wide_least``, how many such cells lie in the 5 x 5 block
-        about it (0 for the others): what the guard's three kinds of marks are told apart
-        by, without reading the map three times.
+        about it (0 for the others), and whether it lies in the 5 x 5 block of one with
+        ``wide_count`` or more (a wide cell: a pothole's inner cells): what the guard's
+        three kinds of marks are told apart by, without reading the map three times. The
+        last takes in a patch's rim, whose cells have fewer marked about them than its
+        inner cells (about 15 of 25 on a 0.30 m disc) and which the caster must keep off
+        too (tests/mapping/test_local_map.py).
         """
         self._now(stamp, travelled)
         side = 2 * math.ceil(reach / self.params.cell_size) + 2
         points = np.empty((side * side, 2))
         evidence = np.empty(side * side, dtype=np.float32)
         neighbours = np.empty(side * side, dtype=np.intp)
+        cells = np.empty((side * side, 2), dtype=np.intp)
         count = _read_marks(
             self._keys,
             self._state,
@@ -350,8 +356,11 @@ class LocalMap:
             points,
             evidence,
             neighbours,
+            cells,
         )
-        return points[:count], evidence[:count], neighbours[:count]
+        neighbours = neighbours[:count]
+        by_wide = _by_wide(cells[:count], neighbours >= max(wide_count, 1))
+        return points[:count], evidence[:count], neighbours, by_wide
 
     def _points(self, pose: Pose2D, reach: float, stamp: float, travelled: float) -> FloatArray:
         self._now(stamp, travelled)
@@ -646,6 +655,7 @@ def _read_marks(
     out: FloatArray,
     out_evidence: Float32Array,
     out_neighbours: IntArray,
+    out_cells: IntArray,
 ) -> int:
     """Camera marks of evidence >= ``least`` within reach: centres, evidence, neighbours."""
     px, py, yaw, reach = where[0], where[1], where[2], where[3]
@@ -679,8 +689,29 @@ def _read_marks(
                 if evidence >= wide_least
                 else 0
             )
+            out_cells[count, 0], out_cells[count, 1] = i, j
             count += 1
     return count
+
+
+@compiled
+def _by_wide(cells: IntArray, wide: BoolArray) -> BoolArray:
+    """Whether each cell (n, 2 indices) lies in the 5 x 5 block about a ``wide`` one."""
+    n = cells.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    if n == 0:
+        return out
+    low_i, low_j = cells[:, 0].min() - 2, cells[:, 1].min() - 2
+    window = np.zeros(
+        (cells[:, 0].max() - low_i + 3, cells[:, 1].max() - low_j + 3), dtype=np.bool_
+    )
+    for k in range(n):
+        if wide[k]:
+            window[cells[k, 0] - low_i, cells[k, 1] - low_j] = True
+    for k in range(n):
+        a, b = cells[k, 0] - low_i, cells[k, 1] - low_j
+        out[k] = window[a - 2 : a + 3, b - 2 : b + 3].any()
+    return out
 
 
 @compiled
