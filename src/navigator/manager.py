@@ -390,7 +390,7 @@ class NavigationManager:
         return GroundMarks(
             points[wheels],  # the drive wheels: every cell mostly paint
             points[neighbours >= guard.body_neighbours],  # the front: every mark, by default
-            points[wheels & by_wide],  # the caster: potholes, with their rims
+            points[wheels & by_wide],  # the caster and the body: potholes, boxes; no lines
         )
 
     def on_vision(

@@ -136,9 +136,9 @@ def test_the_sweep_agrees_with_a_point_by_point_reference(
 NOTHING = np.empty((0, 2))
 
 
-def on_ground(points: np.ndarray, *, body: bool = True, wide: bool = True) -> GroundMarks:
+def on_ground(points: np.ndarray, *, body: bool = True, wide: bool = False) -> GroundMarks:
     """Marks that are paint for the wheels (with ``body`` for the front too, with ``wide``
-    for the caster too: a pothole rather than a line)."""
+    for the caster and the whole body too: a pothole or a box rather than a line)."""
     return GroundMarks(points, points if body else NOTHING, points if wide else NOTHING)
 
 
@@ -149,10 +149,11 @@ def test_a_pothole_ahead_of_a_drive_wheel_is_reached_when_the_wheel_gets_there()
     # (0.35 + 0.03 + 0.05 m) reaches it first: (1.0 - 0.43) / 2 = 0.285 s, the 0.3 s step.
     mark = np.array([[1.0, 0.40]])
     fast = SteeringCommand(2.0, 0.0)
-    assert first_contact(NOTHING, fast, VEHICLE, PARAMS, on_ground(mark, body=False)) == (
-        pytest.approx(0.5)
+    wheel_only = on_ground(mark, body=False)
+    assert first_contact(NOTHING, fast, VEHICLE, PARAMS, wheel_only) == pytest.approx(0.5)
+    assert first_contact(NOTHING, fast, VEHICLE, PARAMS, on_ground(mark, wide=True)) == (
+        pytest.approx(0.3)
     )
-    assert first_contact(NOTHING, fast, VEHICLE, PARAMS, on_ground(mark)) == pytest.approx(0.3)
 
 
 def test_paint_beside_or_under_the_body_is_no_obstacle_to_it_but_still_to_a_wheel() -> None:
@@ -218,11 +219,29 @@ def test_a_low_box_ahead_seen_only_by_the_cameras_makes_the_guard_steer_or_stop(
         [[x, y] for x in np.arange(1.35, 1.66, 0.06) for y in np.arange(-0.2, 0.21, 0.06)]
     )
     command = SteeringCommand(2.0, 0.0)
-    safe, changed = guarded_command(command, NOTHING, VEHICLE, PARAMS, 1.5, on_ground(box))
+    safe, changed = guarded_command(
+        command, NOTHING, VEHICLE, PARAMS, 1.5, on_ground(box, wide=True)
+    )
     assert changed
-    assert first_contact(NOTHING, safe, VEHICLE, PARAMS, on_ground(box)) == math.inf
+    assert first_contact(NOTHING, safe, VEHICLE, PARAMS, on_ground(box, wide=True)) == math.inf
     # and without the marks the guard would have let it through: the marks are what it saw
     assert guarded_command(command, NOTHING, VEHICLE, PARAMS, 1.5) == (command, False)
+
+
+def test_a_turn_does_not_swing_the_side_into_a_low_box_but_may_over_a_line() -> None:
+    # a mark 0.125 m right of the body's side beside its front: (0.30, -0.60), 0.671 m
+    # from the axle at -63.4 deg. Turning right on the spot at 1 rad/s turns it about the
+    # axle towards the front: it enters the body grown by the margin and half a cell
+    # (x <= 0.43, |y| <= 0.555) at -55.8 deg, after 7.6 deg, 0.13 s: the 0.2 s step
+    # (at 0.1 s it is at -57.7 deg, y = -0.567, still out). A box's face (wide) stops the
+    # turn; a line beside the body does not (the body may cross paint), nor is it a
+    # mark ahead of the front when the turn starts.
+    mark = np.array([[0.30, -0.60]])
+    right = SteeringCommand(0.0, -1.0)
+    box = on_ground(mark, wide=True)
+    line = on_ground(mark)
+    assert first_contact(NOTHING, right, VEHICLE, PARAMS, box) == pytest.approx(0.2)
+    assert first_contact(NOTHING, right, VEHICLE, PARAMS, line) == math.inf
 
 
 def test_the_caster_may_cross_a_line_but_not_a_pothole() -> None:
@@ -232,6 +251,8 @@ def test_the_caster_may_cross_a_line_but_not_a_pothole() -> None:
     # pothole's (wide); a line's cells are no obstacle to the caster
     across = np.column_stack((np.full(11, -0.5), np.linspace(-0.3, 0.3, 11)))
     on = SteeringCommand(1.0, 0.0)
-    assert first_contact(NOTHING, on, VEHICLE, PARAMS, on_ground(across)) == pytest.approx(0.5)
-    line = on_ground(across, wide=False)
+    assert first_contact(NOTHING, on, VEHICLE, PARAMS, on_ground(across, wide=True)) == (
+        pytest.approx(0.5)
+    )
+    line = on_ground(across)
     assert first_contact(NOTHING, on, VEHICLE, PARAMS, line) == math.inf

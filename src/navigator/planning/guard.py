@@ -83,19 +83,21 @@ class GroundMarks:
 
     ``wheels``: cells of evidence at least ``GuardParams.wheel_mark_evidence`` (mostly
     paint: a contact point within one is on the line or in the pothole), for the drive
-    wheels; ``caster``: those of them in a wide patch (``GuardParams.caster_neighbours``
-    in the 5 x 5 cells about them), for the caster, which may cross a line but not a
-    pothole (the judge's rules); ``body``: remembered marks (the map's ``ground_evidence``,
-    a third of the cell), for the front, which must not run into low debris. The front may
-    cross paint by the judge's rules, and ``GuardParams.body_neighbours`` = 12 (marks with
-    12 of the 25 cells about them marked: a line has 10 at most) would let it; but it let
-    small boxes' edges through too (2 of 4 debris courses tried ended in a collision), so
-    by default every mark counts.
+    wheels; ``patches``: those of them in a wide patch (within the 5 x 5 cells of one with
+    ``GuardParams.caster_neighbours`` of the 25 about it marked, so with the patch's rim):
+    a pothole or the face of a box, not a line. For the caster, which may cross a line but
+    not a pothole (the judge's rules), and for the whole body, which must not swing its
+    side into a low box beside it on a turn (generated debris seed 31). ``body``:
+    remembered marks (the map's ``ground_evidence``, a third of the cell), for the front,
+    which must not run into low debris. The front may cross paint by the judge's rules,
+    and ``GuardParams.body_neighbours`` = 12 (marks with 12 of the 25 cells about them
+    marked: a line has 10 at most) would let it; but it let small boxes' edges through too
+    (2 of 4 debris courses tried ended in a collision), so by default every mark counts.
     """
 
     wheels: FloatArray
     body: FloatArray
-    caster: FloatArray  # the wide ones among ``wheels``: a pothole, not a line
+    patches: FloatArray  # the wide ones among ``wheels``: a pothole or a box, not a line
 
 
 def first_contact(
@@ -139,9 +141,11 @@ def first_contact(
         checks = (
             # the wheels, not the body: a contact point must not enter a cell of paint
             (ground.wheels, contact[:2], math.inf, 0.0),
-            (ground.caster, contact[2:], math.inf, 0.0),
+            (ground.patches, contact[2:], math.inf, 0.0),
             # the front, with the margin: low debris
             (ground.body, _NO_WHEELS, vehicle.axle_to_front + params.mark_half_size, params.margin),
+            # the whole body, with the margin: a low box beside it, not a line
+            (ground.patches, _NO_WHEELS, -math.inf, params.margin),
         )
         for marks, wheels, body_from, margin in checks:
             if not marks.size:
@@ -355,7 +359,7 @@ def guarded_command(
         marks = GroundMarks(
             *(
                 m[np.einsum("ij,ij->i", m, m) <= reach2]
-                for m in (ground.wheels, ground.body, ground.caster)
+                for m in (ground.wheels, ground.body, ground.patches)
             )
         )
     if first_contact(near, command, vehicle, params, marks) == math.inf:
@@ -400,9 +404,9 @@ def _escape(
     if not (gaps <= params.escape_radius).any():
         return None
     away = gaps > params.escape_radius
-    caster_gaps = np.abs(marks.caster[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
+    patch_gaps = np.abs(marks.patches[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
     farther = GroundMarks(
-        marks.wheels[away], marks.body, marks.caster[caster_gaps > params.escape_radius]
+        marks.wheels[away], marks.body, marks.patches[patch_gaps > params.escape_radius]
     )
     slow = [
         SteeringCommand(sign * params.escape_speed, float(w))
