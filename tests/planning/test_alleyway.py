@@ -13,7 +13,7 @@ from navigator.fusion.vfh import LaserHistogrammer
 from navigator.planning import PLANNERS, make_planner
 from navigator.planning.alleyway import AlleywayPlanner, AlleywayResult
 from navigator.registry import Registry, RegistryError
-from navigator.types import LaserScan
+from navigator.types import LaserScan, PolarHistogram
 
 CONFIG = NavigatorConfig()
 HISTOGRAMMER = LaserHistogrammer(CONFIG.vfh, CONFIG.laser)
@@ -176,3 +176,34 @@ def test_registry_lists_and_refuses_duplicates() -> None:
     assert registry.get("a") == 1
     with pytest.raises(RegistryError, match="unknown thing 'c'"):
         registry.get("c")
+
+
+def test_an_obstacle_in_the_corridor_slows_the_vehicle_and_turns_it_away() -> None:
+    # One sector at -16 deg (index 37) holds an obstacle 1.5 m from the laser: POD
+    # 1 - 1.5 / 5 = 0.7 (eq. 1, k = 1, L = 5 m). Its lateral offset 1.5 sin 16 deg = 0.41 m
+    # is below the half width 0.475 m: in the forward corridor, whose cap is its eq. 2
+    # passability 1 - 0.7 / tau. The turn is the alley's (turn_gain x heading) pushed away
+    # from it, to the left, by unblock_turn_rate (1 - cap / alley passability); the mirror
+    # scene pushes to the right. At -40 deg (1.5 sin 40 deg = 0.96 m) it is outside the
+    # corridor: no cap, no push.
+    steering = CONFIG.steering
+    centres = PLANNER.layout.centres
+    assert math.degrees(centres[37]) == pytest.approx(-16.0)
+    for index, side in ((37, 1.0), (90 - 37, -1.0)):
+        pod = np.zeros(centres.size)
+        pod[index] = 0.7
+        result = PLANNER.plan(PolarHistogram(centres, pod))
+        cap = 1.0 - 0.7 / PLANNER.pod_threshold
+        assert result.corridor_passability == pytest.approx(cap)
+        push = steering.unblock_turn_rate * (1.0 - cap / result.alley_passability)
+        assert push > 0.4  # the alley is nearly free (0.99): most of the 0.6 rad/s
+        expected = steering.turn_gain * result.heading + side * push
+        assert result.command.turn_rate == pytest.approx(expected)
+        assert math.copysign(1.0, result.command.turn_rate) == side
+        assert result.command.speed == pytest.approx(CONFIG.vehicle.max_speed * cap)
+    pod = np.zeros(centres.size)
+    pod[25] = 0.7
+    assert math.degrees(centres[25]) == pytest.approx(-40.0)
+    result = PLANNER.plan(PolarHistogram(centres, pod))
+    assert result.corridor_passability == 1.0
+    assert result.command.turn_rate == pytest.approx(steering.turn_gain * result.heading)

@@ -27,9 +27,10 @@ passability among the sectors whose obstacle lies inside the vehicle's forward c
 (lateral offset ``d sin|theta|`` below the vehicle's half width, ``d`` from
 eq. 1 inverted): an obstacle at the threshold straight ahead gives speed 0, and the
 vehicle turns on the spot, as a differentially steered vehicle can (section 2). While the
-corridor is blocked the turn is also pushed away from the blocking sector, by up to the
-full turning rate as its passability falls to 0: otherwise an alley straight ahead past a
-barrel at the front corner would stop the vehicle with nothing to turn it.
+corridor caps the speed the turn is also pushed away from the blocking side, by
+``unblock_turn_rate`` times how far the cap lies below the alley's passability: otherwise
+an alley straight ahead past a barrel or a box at the front corner would let the vehicle
+creep up to it with nothing to turn it, and stop there.
 """
 
 from __future__ import annotations
@@ -311,13 +312,17 @@ class AlleywayPlanner:
             limit = steering.max_turn_rate
             turn = max(-limit, min(limit, steering.turn_gain * heading))
             passability = min(alley_passability, corridor)
-            if passability <= steering.free_passability and abs(turn) < steering.unblock_turn_rate:
-                # Stopped by something in the corridor, with the alley straight on: turn on
-                # the spot away from it (the blockage-weighted bearing of the corridor's
-                # sectors: a sum, so that a mirrored scene turns the mirrored way).
+            if corridor < alley_passability:
+                # Slowed by something in the corridor: turn away from it (the blockage-
+                # weighted bearing of the corridor's sectors: a sum, so that a mirrored
+                # scene turns the mirrored way), by up to ``unblock_turn_rate`` as the
+                # corridor closes, so that the vehicle steers clear while it slows rather
+                # than creeping up to it; stopped with the alley straight on, it turns on
+                # the spot at that rate.
                 side = float(np.sum((1.0 - raw[in_corridor]) * self.layout.centres[in_corridor]))
                 if abs(side) > 1e-9:
-                    turn = -math.copysign(steering.unblock_turn_rate, side)
+                    push = steering.unblock_turn_rate * (1.0 - corridor / alley_passability)
+                    turn = max(-limit, min(limit, turn - math.copysign(push, side)))
             speed = steering.min_speed + (self._top_speed - steering.min_speed) * passability
             command = SteeringCommand(
                 min(speed, self._top_speed) if passability > 0.0 else 0.0, turn
