@@ -291,6 +291,7 @@ MANAGER_BOUNDS: dict[str, Bound] = {
     "guard.body_neighbours": Bound(0, 25, whole=True),
     "guard.escape_radius": Bound(0.0, 5.0, _M),
     "guard.escape_speed": _SPEED,
+    "guard.latency": Bound(0.0, 1.0, _S),
 }
 
 # A numeric field the tables above do not name (a new parameter): finite and this large

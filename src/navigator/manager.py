@@ -739,6 +739,7 @@ class NavigationManager:
             self.params.guard,
             self.config.steering.max_turn_rate,
             ground,
+            self.odometry.twist,
         )
 
     def _guarded(

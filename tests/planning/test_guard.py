@@ -8,8 +8,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from navigator.config import VehicleParams
-from navigator.planning.guard import GroundMarks, GuardParams, first_contact, guarded_command
-from navigator.types import SteeringCommand
+from navigator.planning.guard import (
+    GroundMarks,
+    GuardParams,
+    first_contact,
+    guarded_command,
+    sweep_poses,
+)
+from navigator.types import SteeringCommand, Twist
 
 VEHICLE = VehicleParams()  # front 0.35 m ahead of the axle, rear 1.00 m behind, 0.95 m wide
 PARAMS = GuardParams()
@@ -256,3 +262,55 @@ def test_the_caster_may_cross_a_line_but_not_a_pothole() -> None:
     )
     line = on_ground(across)
     assert first_contact(NOTHING, on, VEHICLE, PARAMS, line) == math.inf
+
+
+# --- the vehicle's own motion: the command meets a moving vehicle ------------------------
+# The wheels' rims change speed at 6 rad/s^2 x 0.33 m = 1.98 m/s^2, after the guard's
+# latency of one cycle (1 / 37.5 s = 0.0267 s) at the speeds they had.
+STOP = SteeringCommand(0.0, 0.0)
+
+
+def test_a_stop_from_speed_sweeps_the_stopping_distance() -> None:
+    # from 2.5 m/s straight: d(t) = 2.5 x 0.0267 + 2.5 u - 0.99 u^2, u = t - 0.0267 (the
+    # stop takes 2.5 / 1.98 = 1.26 s, past the 1 s horizon): d(0.1) = 0.0667 + 0.1833 -
+    # 0.0053 = 0.2447 m, d(1.0) = 0.0667 + 2.4333 - 0.9378 = 1.5621 m
+    poses = sweep_poses(STOP, Twist(2.5, 0.0), VEHICLE, PARAMS)
+    assert poses.shape == (11, 3)
+    assert poses[1, 0] == pytest.approx(0.2447, abs=2e-4)
+    assert poses[-1, 0] == pytest.approx(1.5621, abs=2e-4)
+    assert np.allclose(poses[:, 1:], 0.0)
+    # standing still, a stop does not move; with no velocity given, the command's own arc
+    assert np.allclose(sweep_poses(STOP, Twist(), VEHICLE, PARAMS), 0.0)
+    assert np.allclose(sweep_poses(STOP, None, VEHICLE, PARAMS), 0.0)
+
+
+def test_a_turn_from_rest_ramps_up() -> None:
+    # 1 rad/s on the spot from rest: each rim to +-0.4 m/s, 0.2020 s at 1.98 m/s^2, after
+    # the 0.0267 s latency: heading(1 s) = 0.2020 x 0.5 + (1 - 0.0267 - 0.2020) x 1.0
+    # = 0.1010 + 0.7713 = 0.8723 rad (against 1.0 rad on the command's own arc)
+    poses = sweep_poses(SteeringCommand(0.0, 1.0), Twist(), VEHICLE, PARAMS)
+    assert poses[-1, 2] == pytest.approx(0.8723, abs=2e-4)
+    assert np.allclose(poses[:, :2], 0.0, atol=1e-12)
+    arc = sweep_poses(SteeringCommand(0.0, 1.0), None, VEHICLE, PARAMS)
+    assert arc[-1, 2] == pytest.approx(1.0)
+
+
+def test_a_stop_is_no_shelter_at_speed() -> None:
+    # a barrel point 1.6 m ahead of the axle: the front plus the margin (0.40 m) reaches it
+    # once the axle has gone 1.2 m. Stopping from 2.5 m/s: 2.5 u - 0.99 u^2 = 1.1333 at
+    # u = 0.592 s, t = 0.619 s: the 0.7 s step (d(0.6) = 1.175 m, d(0.7) = 1.301 m).
+    # Taken as standing (the command's arc, speed 0), the stop touched nothing.
+    point = np.array([[1.6, 0.0]])
+    assert first_contact(point, STOP, VEHICLE, PARAMS) == math.inf
+    moving = Twist(2.5, 0.0)
+    assert first_contact(point, STOP, VEHICLE, PARAMS, None, moving) == pytest.approx(0.7)
+    # The guard, finding every candidate in contact at that speed, brakes: no turn of at
+    # most 1.5 rad/s, ramped up at 4.95 rad/s^2 (2 x 1.98 / 0.8), takes the front's
+    # 0.95 m of width off the point in time. Blind to the motion it picked a slower arc
+    # as if the vehicle were at that speed already; with the motion, that arc hits.
+    command = SteeringCommand(2.5, 0.0)
+    safe, changed = guarded_command(command, point, VEHICLE, PARAMS, 1.5, None, moving)
+    assert (safe, changed) == (STOP, True)
+    blind, _ = guarded_command(command, point, VEHICLE, PARAMS, 1.5)
+    assert blind.speed > 0.0
+    assert first_contact(point, blind, VEHICLE, PARAMS, None, moving) < math.inf

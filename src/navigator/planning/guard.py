@@ -57,7 +57,7 @@ import numpy as np
 
 from navigator.config import VehicleParams
 from navigator.jit import compiled
-from navigator.types import FloatArray, IntArray, SteeringCommand
+from navigator.types import FloatArray, IntArray, SteeringCommand, Twist
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +75,9 @@ class GuardParams:
     body_neighbours: int = 0  # of 25 cells mostly paint (0: every mark); 12 let small boxes through
     escape_radius: float = 0.2  # [m] marks this near a wheel are left out to drive off them
     escape_speed: float = 0.3  # [m/s] of the slow arcs tried then
+    # [s] the wheels hold their speeds this long before a command takes effect (one
+    # navigation cycle, as planning.clearance's stopping distance)
+    latency: float = 1.0 / 37.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,30 +109,30 @@ def first_contact(
     vehicle: VehicleParams,
     params: GuardParams,
     ground: GroundMarks | None = None,
+    current: Twist | None = None,
 ) -> float:
     """Time [s] at which the swept vehicle first touches a point; inf within the horizon.
 
     ``points`` are (n, 2) obstacle points in ``base_link`` (checked against the body);
     ``ground`` the ground marks (checked against the wheels, and the body's front; module
-    docstring).
+    docstring); ``current`` the vehicle's velocity now (odometry), from which the wheels
+    reach the command's speeds at their acceleration limit (:func:`sweep_poses`); None:
+    the command's arc from t = 0.
     """
-    # The footprint's axle stays within speed * horizon of where it is now, so no point
-    # farther than that plus the footprint's own radius can be touched: skip those.
+    poses = sweep_poses(command, current, vehicle, params)
+    # No point farther from the axle than the axle ever gets plus the footprint's own
+    # radius can be touched: skip those.
     front = vehicle.axle_to_front + params.margin
     rear = vehicle.length - vehicle.axle_to_front + params.margin
-    radius_bound = abs(command.speed) * params.horizon + math.hypot(
+    radius_bound = float(np.hypot(poses[:, 0], poses[:, 1]).max()) + math.hypot(
         max(front, rear), vehicle.width / 2.0 + params.margin
     )
-    steps = round(params.horizon / params.step)
     body = np.array(
         [vehicle.axle_to_front, vehicle.length - vehicle.axle_to_front, vehicle.width / 2.0]
     )
     hit = _first_contact_step(
         np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2),
-        command.speed,
-        command.turn_rate,
-        params.step,
-        steps,
+        poses,
         radius_bound,
         body[0],
         body[1],
@@ -152,10 +155,7 @@ def first_contact(
                 continue
             ground_hit = _first_ground_contact_step(
                 np.ascontiguousarray(marks, dtype=np.float64).reshape(-1, 2),
-                command.speed,
-                command.turn_rate,
-                params.step,
-                steps,
+                poses,
                 radius_bound,
                 body,
                 wheels,
@@ -176,6 +176,85 @@ def _contact_points(vehicle: VehicleParams) -> FloatArray:
 
 _NO_WHEELS = np.zeros((0, 2))
 _CLOSER = 0.01  # [m] a wheel within reach of a mark may not come closer to it than this
+
+
+def sweep_poses(
+    command: SteeringCommand,
+    current: Twist | None,
+    vehicle: VehicleParams,
+    params: GuardParams,
+) -> FloatArray:
+    """The axle's pose (x, y, heading) in ``base_link`` at t = k step, k = 0..steps (steps + 1, 3).
+
+    With ``current`` None, or equal to the command, the command's arc (constant speed and
+    turning rate). Otherwise the vehicle the command meets is moving: its wheels keep
+    their speeds (``current``'s, v -+ omega track / 2) for ``params.latency``, then each
+    wheel's rim speed goes to the command's at the wheel's acceleration limit
+    (``max_wheel_accel`` x wheel radius: 1.98 m/s^2), as the motor controller ramps them
+    (control.motor) and the simulated motors follow (sim.vehicle). A stop at 2.5 m/s thus
+    still sweeps 2.5 x 0.027 + 2.5^2 / (2 x 1.98) = 1.65 m ahead, which the command's own
+    arc (no motion at all) said nothing about (generated debris seed 33: a box hit while
+    the guard, stopping, took the vehicle for standing).
+    """
+    steps = round(params.horizon / params.step)
+    if current is None or (
+        current.linear == command.speed and current.angular == command.turn_rate
+    ):
+        return _arc_poses(command.speed, command.turn_rate, params.step, steps)
+    return _ramp_poses(
+        np.array([current.linear, current.angular, command.speed, command.turn_rate]),
+        vehicle.track / 2.0,
+        vehicle.max_wheel_accel * vehicle.wheel_radius,
+        params.latency,
+        params.step,
+        steps,
+    )
+
+
+@compiled
+def _arc_poses(speed: float, turn_rate: float, step: float, steps: int) -> FloatArray:
+    poses = np.empty((steps + 1, 3))
+    for k in range(steps + 1):
+        x, y, theta = _pose_at(speed, turn_rate, step * k)
+        poses[k, 0], poses[k, 1], poses[k, 2] = x, y, theta
+    return poses
+
+
+_RAMP_SUBSTEPS = 8  # per guard step: the wheels' ramps integrated in 12.5 ms pieces
+
+
+@compiled
+def _ramp_poses(
+    speeds: FloatArray, half_track: float, accel: float, latency: float, step: float, steps: int
+) -> FloatArray:
+    """:func:`sweep_poses` for a moving vehicle: ``speeds`` = (v now, omega now, v, omega)."""
+    left, right = speeds[0] - speeds[1] * half_track, speeds[0] + speeds[1] * half_track
+    left_to = speeds[2] - speeds[3] * half_track
+    right_to = speeds[2] + speeds[3] * half_track
+    poses = np.zeros((steps + 1, 3))
+    x = y = theta = 0.0
+    dt = step / _RAMP_SUBSTEPS
+    t = 0.0
+    for k in range(1, steps + 1):
+        for _ in range(_RAMP_SUBSTEPS):
+            # each wheel: its speed at the piece's end (held until the latency has passed,
+            # then ramped at the limit); the piece is the arc of the mean speeds
+            reach = accel * max(0.0, t + dt - max(t, latency))
+            left_end = left + max(-reach, min(reach, left_to - left))
+            right_end = right + max(-reach, min(reach, right_to - right))
+            v = 0.25 * (left + left_end + right + right_end)
+            w = 0.25 * (right + right_end - left - left_end) / half_track
+            if abs(w) < 1e-9:
+                x += v * dt * math.cos(theta)
+                y += v * dt * math.sin(theta)
+            else:
+                x += v / w * (math.sin(theta + w * dt) - math.sin(theta))
+                y += v / w * (math.cos(theta) - math.cos(theta + w * dt))
+            theta += w * dt
+            left, right = left_end, right_end
+            t += dt
+        poses[k, 0], poses[k, 1], poses[k, 2] = x, y, theta
+    return poses
 
 
 @compiled
@@ -240,10 +319,7 @@ def _ground_margins(
 @compiled
 def _first_ground_contact_step(
     points: FloatArray,
-    speed: float,
-    turn_rate: float,
-    step: float,
-    steps: int,
+    poses: FloatArray,
     radius_bound: float,
     body: FloatArray,
     wheels: FloatArray,
@@ -269,8 +345,8 @@ def _first_ground_contact_step(
         points, radius_bound, body, wheels, mark_half, margin, body_from
     )
     count = near.size
-    for k in range(1, steps + 1):
-        x, y, theta = _pose_at(speed, turn_rate, step * k)
+    for k in range(1, poses.shape[0]):
+        x, y, theta = poses[k, 0], poses[k, 1], poses[k, 2]
         c, s = math.cos(theta), math.sin(theta)
         for j in range(count):
             dx, dy = points[near[j], 0] - x, points[near[j], 1] - y
@@ -290,10 +366,7 @@ def _first_ground_contact_step(
 @compiled
 def _first_contact_step(
     points: FloatArray,
-    speed: float,
-    turn_rate: float,
-    step: float,
-    steps: int,
+    poses: FloatArray,
     radius_bound: float,
     front: float,
     rear: float,
@@ -302,7 +375,7 @@ def _first_contact_step(
 ) -> int:
     """The first time step (0..steps) at which the swept footprint touches a point; -1: none.
 
-    At time step k (t = k step) the axle has moved along the arc to (x, y), turned by theta;
+    At time step k (t = k step) the axle has moved to ``poses[k]`` (x, y), turned by theta;
     a point is on the footprint, inflated by ``margin``, when its coordinates in the moved
     footprint's frame lie within the box. A point already within the margin at t = 0
     (passing close beside a barrel) must not freeze the vehicle: it blocks only if the
@@ -320,8 +393,8 @@ def _first_contact_step(
                 px <= front + margin and px >= -(rear + margin) and abs(py) <= half_width + margin
             )
             count += 1
-    for k in range(steps + 1):
-        x, y, theta = _pose_at(speed, turn_rate, step * k)
+    for k in range(poses.shape[0]):
+        x, y, theta = poses[k, 0], poses[k, 1], poses[k, 2]
         c, s = math.cos(theta), math.sin(theta)
         for j in range(count):
             dx, dy = points[near[j], 0] - x, points[near[j], 1] - y
@@ -344,11 +417,13 @@ def guarded_command(
     params: GuardParams,
     max_turn_rate: float,
     ground: GroundMarks | None = None,
+    current: Twist | None = None,
 ) -> tuple[SteeringCommand, bool]:
     """The command if it is safe, else the nearest safe candidate (module docstring).
 
-    ``points``: obstacles, (n, 2) in base_link; ``ground``: the ground marks. Returns the
-    command to send and whether the guard changed it.
+    ``points``: obstacles, (n, 2) in base_link; ``ground``: the ground marks; ``current``:
+    the vehicle's velocity (:func:`first_contact`). Returns the command to send and
+    whether the guard changed it.
     """
     if command.speed == 0.0 and command.turn_rate == 0.0:
         return command, False
@@ -362,7 +437,7 @@ def guarded_command(
                 for m in (ground.wheels, ground.body, ground.patches)
             )
         )
-    if first_contact(near, command, vehicle, params, marks) == math.inf:
+    if first_contact(near, command, vehicle, params, marks, current) == math.inf:
         return command, False
     turn_rates = np.linspace(-max_turn_rate, max_turn_rate, params.turn_candidates)
     candidates = [
@@ -373,10 +448,10 @@ def guarded_command(
     for candidate in candidates:
         if candidate.speed == 0.0 and candidate.turn_rate == 0.0:
             continue
-        if first_contact(near, candidate, vehicle, params, marks) == math.inf:
+        if first_contact(near, candidate, vehicle, params, marks, current) == math.inf:
             return candidate, True
     if marks is not None and marks.wheels.size:
-        escape = _escape(command, near, marks, vehicle, params, turn_rates, candidates)
+        escape = _escape(command, near, marks, vehicle, params, turn_rates, candidates, current)
         if escape is not None:
             return escape, True
     return SteeringCommand(0.0, 0.0), True
@@ -390,6 +465,7 @@ def _escape(
     params: GuardParams,
     turn_rates: FloatArray,
     candidates: list[SteeringCommand],
+    current: Twist | None,
 ) -> SteeringCommand | None:
     """A way off the marks a wheel stands among, when every candidate touched some mark.
 
@@ -416,15 +492,17 @@ def _escape(
     for candidate in (*candidates, *slow):
         if candidate.speed == 0.0 and candidate.turn_rate == 0.0:
             continue
-        if first_contact(near, candidate, vehicle, params, farther) == math.inf:
+        if first_contact(near, candidate, vehicle, params, farther, current) == math.inf:
             return candidate
     return None
 
 
 def load_kernels() -> None:
     """Compile (or load from numba's cache) the sweep now, not in the first guarded cycle."""
-    _first_contact_step(np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, 0.5, 0.5, 0.5, 0.05)
+    poses = _arc_poses(1.0, 0.0, 0.1, 1)
+    _ramp_poses(np.array([1.0, 0.0, 0.5, 0.1]), 0.4, 2.0, 0.03, 0.1, 1)
+    _first_contact_step(np.zeros((1, 2)), poses, 1.0, 0.5, 0.5, 0.5, 0.05)
     for wheels in (np.zeros((2, 2)), np.zeros((1, 2)), _NO_WHEELS):
         _first_ground_contact_step(
-            np.zeros((1, 2)), 1.0, 0.0, 0.1, 1, 1.0, np.ones(3), wheels, 0.03, 0.05, 0.0
+            np.zeros((1, 2)), poses, 1.0, np.ones(3), wheels, 0.03, 0.05, 0.0
         )
