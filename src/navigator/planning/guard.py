@@ -8,19 +8,22 @@ the rear), and an obstacle beside the vehicle has left the laser's field of view
 towards an alley ahead can swing a corner into a barrel just passed. So every command is
 checked before it is sent:
 
-1. The footprint (inflated by ``margin``) is swept along the command's arc (constant speed
-   and turning rate) for ``horizon`` seconds, in steps of ``step``, against the obstacle
-   points the laser has seen recently (held, motion-compensated, by the manager). A point
-   already inside the margin (the vehicle passing close beside a barrel) counts only if the
-   motion brings it onto the footprint itself.
+1. The footprint (inflated by ``margin``) is swept along the path the vehicle takes under
+   the command for ``horizon`` seconds, in steps of ``step``, against the obstacle points
+   the laser has seen recently (held, motion-compensated, by the manager). The path starts
+   from the vehicle's velocity now, the wheels reaching the command's speeds at their
+   acceleration limit (:func:`sweep_poses`); without a velocity, the command's arc
+   (constant speed and turning rate). A point already inside the margin (the vehicle
+   passing close beside a barrel) counts only if the motion brings it onto the footprint
+   itself.
 2. If the command touches nothing it is sent as it is. Otherwise the guard looks for the
    safe candidate nearest to it: turning rates spread over the vehicle's range, each at
    the command's speed and at 1/2, 1/4 and 0 of it; the nearest is the one that keeps the
    most speed, then the one that turns least differently. A vehicle brushing past a
    barrel thus keeps clear of it for the moment it takes, and goes on.
-3. With no safe candidate the vehicle stops; a stop touches nothing (the vehicle does not
-   move), so a vehicle boxed in stops rather than scraping its way out: the judge then
-   calls it stuck, honestly. One exception: when only ground marks near a wheel block every
+3. With no safe candidate the vehicle stops: the hardest braking there is, whether or not
+   the stop itself still touches something (at speed it may); a vehicle boxed in stops
+   rather than scraping its way out, and the judge then calls it stuck, honestly. One exception: when only ground marks near a wheel block every
    candidate (a wheel that has come onto a line), those marks are left out and slow arcs
    are tried too, so that the wheel can drive off (:func:`_escape`); obstacles are never
    left out.
@@ -34,13 +37,15 @@ Two kinds of points are checked (both remembered by the local map,
   drive wheels' and the caster's contact points, each a square of one map cell (a mark is
   a cell centre, so a contact point touches the cell when within half a cell of it) grown
   by the margin; a wheel must not touch a line or a pothole (course-format.md's judge
-  rules). And against the *body*, so that low debris is not driven into (nor swung into
-  by the rear corners on a turn), except for marks already under the body at t = 0: a
-  line the body stands over is not an obstacle to it, and blocking every motion then
-  would freeze the vehicle where only moving on helps. The body may cross paint by the
-  judge's rules (only the wheels count), but the cameras cannot tell paint from a box
-  lower than the laser, so the guard keeps the body off both: a vehicle squeezed against
-  a line by a turn on the spot is then left to the recovery (docs/navigation.md).
+  rules). And against the *body*, so that low debris is not driven into: the front
+  against every mark ahead of it at t = 0, the whole body (sides and rear corners on a
+  turn) against the wide patches (:class:`GroundMarks`), never against marks already
+  under it at t = 0: a line the body stands over is not an obstacle to it, and blocking
+  every motion then would freeze the vehicle where only moving on helps. The body may
+  cross paint by the judge's rules (only the wheels count), but the cameras cannot tell
+  paint from a box lower than the laser: ahead the guard keeps the front off both, and a
+  vehicle squeezed against a line by a turn on the spot is then left to the recovery
+  (docs/navigation.md); beside the body, a patch wider than a line is taken for a box.
   A mark already within a wheel's reach at t = 0 (the wheel beside a line, or on one: a
   line is a chain of cells, each a few centimetres from the next) counts only if the
   motion brings the wheel closer to it: the wheel may move off or along it, never further
