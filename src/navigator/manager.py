@@ -390,7 +390,8 @@ class NavigationManager:
         return GroundMarks(
             points[wheels],  # the drive wheels: every cell mostly paint
             points[neighbours >= guard.body_neighbours],  # the front: every mark, by default
-            points[wheels & by_wide],  # the caster and the body: potholes, boxes; no lines
+            points[wheels & by_wide],  # the caster: potholes, with their rims; no lines
+            points[by_wide],  # the whole body: boxes (and potholes), with their corners
         )
 
     def on_vision(

@@ -145,7 +145,8 @@ NOTHING = np.empty((0, 2))
 def on_ground(points: np.ndarray, *, body: bool = True, wide: bool = False) -> GroundMarks:
     """Marks that are paint for the wheels (with ``body`` for the front too, with ``wide``
     for the caster and the whole body too: a pothole or a box rather than a line)."""
-    return GroundMarks(points, points if body else NOTHING, points if wide else NOTHING)
+    wide_ones = points if wide else NOTHING
+    return GroundMarks(points, points if body else NOTHING, wide_ones, wide_ones)
 
 
 def test_a_pothole_ahead_of_a_drive_wheel_is_reached_when_the_wheel_gets_there() -> None:
@@ -248,6 +249,25 @@ def test_a_turn_does_not_swing_the_side_into_a_low_box_but_may_over_a_line() -> 
     line = on_ground(mark)
     assert first_contact(NOTHING, right, VEHICLE, PARAMS, box) == pytest.approx(0.2)
     assert first_contact(NOTHING, right, VEHICLE, PARAMS, line) == math.inf
+
+
+def test_a_box_edge_the_side_already_overlaps_may_be_driven_along_not_into() -> None:
+    # a box's edge cell at (0.0, 0.49), beside the axle: within half a cell of the body's
+    # side (0.475 + 0.03 = 0.505) at t = 0, 0.015 m deep. Straight on it stays 0.015 m
+    # deep until the rear passes it: no contact. Turning left on the spot at 1 rad/s turns
+    # it about the axle to across = 0.49 cos(theta): 0.0175, 0.0248, 0.0369 m deep after
+    # 0.1, 0.2, 0.3 s; the 0.3 s step is the first more than 1 cm deeper. Turning right
+    # does the same (cos is even: the side's points 0.49 m from the axle, 0.12 m either
+    # side of it, sweep through the cell); backing along it does not. As a line's cell
+    # (not wide) it is no obstacle to the body.
+    edge = np.array([[0.0, 0.49]])
+    box = on_ground(edge, wide=True)
+    for along in (SteeringCommand(1.0, 0.0), SteeringCommand(-1.0, 0.0)):
+        assert first_contact(NOTHING, along, VEHICLE, PARAMS, box) == math.inf
+    for spin in (SteeringCommand(0.0, 1.0), SteeringCommand(0.0, -1.0)):
+        assert first_contact(NOTHING, spin, VEHICLE, PARAMS, box) == pytest.approx(0.3)
+    line = on_ground(edge)
+    assert first_contact(NOTHING, SteeringCommand(0.0, 1.0), VEHICLE, PARAMS, line) == math.inf
 
 
 def test_the_caster_may_cross_a_line_but_not_a_pothole() -> None:

@@ -23,10 +23,10 @@ checked before it is sent:
    barrel thus keeps clear of it for the moment it takes, and goes on.
 3. With no safe candidate the vehicle stops: the hardest braking there is, whether or not
    the stop itself still touches something (at speed it may); a vehicle boxed in stops
-   rather than scraping its way out, and the judge then calls it stuck, honestly. One exception: when only ground marks near a wheel block every
-   candidate (a wheel that has come onto a line), those marks are left out and slow arcs
-   are tried too, so that the wheel can drive off (:func:`_escape`); obstacles are never
-   left out.
+   rather than scraping its way out, and the judge then calls it stuck, honestly. One
+   exception: when only ground marks near a wheel block every candidate (a wheel that has
+   come onto a line), those marks are left out and slow arcs are tried too, so that the
+   wheel can drive off (:func:`_escape`); obstacles are never left out.
 
 Two kinds of points are checked (both remembered by the local map,
 :mod:`navigator.mapping.local_map`):
@@ -91,11 +91,13 @@ class GroundMarks:
 
     ``wheels``: cells of evidence at least ``GuardParams.wheel_mark_evidence`` (mostly
     paint: a contact point within one is on the line or in the pothole), for the drive
-    wheels; ``patches``: those of them in a wide patch (within the 5 x 5 cells of one with
+    wheels; ``caster``: those of them in a wide patch (within the 5 x 5 cells of one with
     ``GuardParams.caster_neighbours`` of the 25 about it marked, so with the patch's rim):
-    a pothole or the face of a box, not a line. For the caster, which may cross a line but
-    not a pothole (the judge's rules), and for the whole body, which must not swing its
-    side into a low box beside it on a turn (generated debris seed 31). ``body``:
+    a pothole, not a line, for the caster, which may cross a line but not a pothole (the
+    judge's rules); ``patches``: every mark of those wide patches (a third of the cell
+    marked, as ``body``, so with a box's corners that only clip a cell), for the whole
+    body, which must not swing its side into a low box beside it on a turn (generated
+    debris seed 31) nor slide along one whose corner reaches the side (seed 20). ``body``:
     remembered marks (the map's ``ground_evidence``, a third of the cell), for the front,
     which must not run into low debris. The front may cross paint by the judge's rules,
     and ``GuardParams.body_neighbours`` = 12 (marks with 12 of the 25 cells about them
@@ -105,7 +107,8 @@ class GroundMarks:
 
     wheels: FloatArray
     body: FloatArray
-    patches: FloatArray  # the wide ones among ``wheels``: a pothole or a box, not a line
+    caster: FloatArray  # the wide ones among ``wheels``: a pothole, not a line
+    patches: FloatArray  # every mark of a wide patch: a box or a pothole, not a line
 
 
 def first_contact(
@@ -148,14 +151,21 @@ def first_contact(
         contact = _contact_points(vehicle)
         checks = (
             # the wheels, not the body: a contact point must not enter a cell of paint
-            (ground.wheels, contact[:2], math.inf, 0.0),
-            (ground.patches, contact[2:], math.inf, 0.0),
+            (ground.wheels, contact[:2], math.inf, 0.0, False),
+            (ground.caster, contact[2:], math.inf, 0.0, False),
             # the front, with the margin: low debris
-            (ground.body, _NO_WHEELS, vehicle.axle_to_front + params.mark_half_size, params.margin),
-            # the whole body, with the margin: a low box beside it, not a line
-            (ground.patches, _NO_WHEELS, -math.inf, params.margin),
+            (
+                ground.body,
+                _NO_WHEELS,
+                vehicle.axle_to_front + params.mark_half_size,
+                params.margin,
+                False,
+            ),
+            # the whole body, with the margin: a low box beside it (its edge cells may
+            # overlap the body already), not a line
+            (ground.patches, _NO_WHEELS, -math.inf, params.margin, True),
         )
-        for marks, wheels, body_from, margin in checks:
+        for marks, wheels, body_from, margin, deeper in checks:
             if not marks.size:
                 continue
             ground_hit = _first_ground_contact_step(
@@ -167,6 +177,7 @@ def first_contact(
                 params.mark_half_size,
                 margin,
                 body_from,
+                deeper,
             )
             if ground_hit >= 0 and (hit < 0 or ground_hit < hit):
                 hit = ground_hit
@@ -278,6 +289,12 @@ def _in_box(along: float, across: float, front: float, rear: float, half: float)
 
 
 @compiled
+def _depth(along: float, across: float, front: float, rear: float, half: float) -> float:
+    """How far a point lies inside the box (its distance to the nearest edge); < 0: outside."""
+    return min(front - along, along + rear, half - abs(across))
+
+
+@compiled
 def _ground_margins(
     points: FloatArray,
     radius_bound: float,
@@ -286,19 +303,22 @@ def _ground_margins(
     mark_half: float,
     margin: float,
     body_from: float,
-) -> tuple[IntArray, FloatArray, FloatArray]:
-    """The marks within reach, how far each reaches against the body, and its wheel gaps.
+    deeper: bool,
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:
+    """The marks within reach: how far each reaches against the body, depth, wheel gaps.
 
     A mark is a cell: it touches the body when its centre is within half a cell of it,
     and the margin comes on top. Already touching the body at t = 0: not checked against
-    it (-1); grazing, within the margin at t = 0: exact contact only (half a cell); else
-    half a cell plus the margin. Against each wheel the mark's gap at t = 0 is kept: the
-    Chebyshev distance from the contact point (module docstring).
+    it (-1), or with ``deeper`` only against going deeper (its depth at t = 0 is kept; -1
+    for the others); grazing, within the margin at t = 0: exact contact only (half a
+    cell); else half a cell plus the margin. Against each wheel the mark's gap at t = 0 is
+    kept: the Chebyshev distance from the contact point (module docstring).
     """
     front, rear, half_width = body[0], body[1], body[2]
     touch = mark_half + margin
     near = np.empty(points.shape[0], dtype=np.intp)
     body_grow = np.empty(points.shape[0])
+    depth = np.full(points.shape[0], -1.0)
     wheel_gap = np.empty((points.shape[0], wheels.shape[0]))
     count = 0
     bound2 = radius_bound * radius_bound
@@ -307,10 +327,14 @@ def _ground_margins(
         if px * px + py * py > bound2:
             continue
         near[count] = i
-        if px <= body_from or _in_box(
-            px, py, front + mark_half, rear + mark_half, half_width + mark_half
-        ):
+        if px <= body_from:
             body_grow[count] = -1.0
+        elif _in_box(px, py, front + mark_half, rear + mark_half, half_width + mark_half):
+            body_grow[count] = -1.0
+            if deeper:
+                depth[count] = _depth(
+                    px, py, front + mark_half, rear + mark_half, half_width + mark_half
+                )
         elif _in_box(px, py, front + touch, rear + touch, half_width + touch):
             body_grow[count] = mark_half
         else:
@@ -318,7 +342,7 @@ def _ground_margins(
         for w in range(wheels.shape[0]):
             wheel_gap[count, w] = max(abs(px - wheels[w, 0]), abs(py - wheels[w, 1]))
         count += 1
-    return near[:count], body_grow[:count], wheel_gap[:count]
+    return near[:count], body_grow[:count], depth[:count], wheel_gap[:count]
 
 
 @compiled
@@ -331,6 +355,7 @@ def _first_ground_contact_step(
     mark_half: float,
     margin: float,
     body_from: float,
+    deeper: bool,
 ) -> int:
     """The first time step at which a ground mark touches a wheel or the body; -1: none.
 
@@ -338,7 +363,9 @@ def _first_ground_contact_step(
     points (n, 2) in base_link; marks at or behind ``body_from`` (x in base_link) at t = 0
     are not checked against the body. Against the body, grazing marks (within the margin at
     t = 0) count only on exact contact, as for obstacles, and marks under it at t = 0 not
-    at all. Against a wheel, a mark farther than half a cell plus the margin at t = 0
+    at all, or with ``deeper`` (a box's edge, not a line) only if the motion takes the
+    body deeper onto them, by more than ``_CLOSER``: along or off it, not into it. Against
+    a wheel, a mark farther than half a cell plus the margin at t = 0
     counts once it comes within that; a mark already within it (the wheel beside a line,
     or on one) counts only if the motion brings the wheel closer to it, by more than
     ``_CLOSER`` (module docstring): the wheel may move off or along it, not onto it.
@@ -346,8 +373,8 @@ def _first_ground_contact_step(
     front, rear, half_width = body[0], body[1], body[2]
     touch = mark_half + margin
     n_wheels = wheels.shape[0]
-    near, body_grow, wheel_gap = _ground_margins(
-        points, radius_bound, body, wheels, mark_half, margin, body_from
+    near, body_grow, depth, wheel_gap = _ground_margins(
+        points, radius_bound, body, wheels, mark_half, margin, body_from, deeper
     )
     count = near.size
     for k in range(1, poses.shape[0]):
@@ -359,6 +386,11 @@ def _first_ground_contact_step(
             across = -s * dx + c * dy
             grow = body_grow[j]
             if grow >= 0.0 and _in_box(along, across, front + grow, rear + grow, half_width + grow):
+                return k
+            if depth[j] >= 0.0 and (
+                _depth(along, across, front + mark_half, rear + mark_half, half_width + mark_half)
+                > depth[j] + _CLOSER
+            ):
                 return k
             for w in range(n_wheels):
                 gap = max(abs(along - wheels[w, 0]), abs(across - wheels[w, 1]))
@@ -439,7 +471,7 @@ def guarded_command(
         marks = GroundMarks(
             *(
                 m[np.einsum("ij,ij->i", m, m) <= reach2]
-                for m in (ground.wheels, ground.body, ground.patches)
+                for m in (ground.wheels, ground.body, ground.caster, ground.patches)
             )
         )
     if first_contact(near, command, vehicle, params, marks, current) == math.inf:
@@ -485,9 +517,12 @@ def _escape(
     if not (gaps <= params.escape_radius).any():
         return None
     away = gaps > params.escape_radius
-    patch_gaps = np.abs(marks.patches[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
+    caster_gaps = np.abs(marks.caster[:, None, :] - wheels[None, :, :]).max(axis=2).min(axis=1)
     farther = GroundMarks(
-        marks.wheels[away], marks.body, marks.patches[patch_gaps > params.escape_radius]
+        marks.wheels[away],
+        marks.body,
+        marks.caster[caster_gaps > params.escape_radius],
+        marks.patches,
     )
     slow = [
         SteeringCommand(sign * params.escape_speed, float(w))
@@ -509,5 +544,5 @@ def load_kernels() -> None:
     _first_contact_step(np.zeros((1, 2)), poses, 1.0, 0.5, 0.5, 0.5, 0.05)
     for wheels in (np.zeros((2, 2)), np.zeros((1, 2)), _NO_WHEELS):
         _first_ground_contact_step(
-            np.zeros((1, 2)), poses, 1.0, np.ones(3), wheels, 0.03, 0.05, 0.0
+            np.zeros((1, 2)), poses, 1.0, np.ones(3), wheels, 0.03, 0.05, 0.0, True
         )
