@@ -315,7 +315,9 @@ class LocalMap:
         at most about 10 of the 25).
         """
         least = self.params.ground_evidence if min_evidence is None else min_evidence
-        points, _, neighbours, _ = self.ground_marks(pose, reach, stamp, travelled, least, least)
+        points, _, neighbours, _ = self.ground_marks(
+            pose, reach, stamp, travelled, least, least, max(min_neighbours, 1)
+        )
         return points if min_neighbours <= 0 else points[neighbours >= min_neighbours]
 
     def ground_marks(
@@ -326,17 +328,17 @@ class LocalMap:
         travelled: float,
         least: float,
         wide_least: float,
-        wide_count: int = 25,
+        wide_count: int,
     ) -> tuple[FloatArray, Float32Array, IntArray, BoolArray]:
         """Every remembered camera mark of evidence >= ``least`` within ``reach``, in one read.
 
         Returns the cell centres in base_link (n, 2), each cell's evidence, and, for the
         cells of evidence >= ``wide_least``, how many such cells lie in the 5 x 5 block
         about it (0 for the others), and whether it lies in the 5 x 5 block of one with
-        ``wide_count`` or more (a wide cell: a pothole's inner cells): what the guard's
-        three kinds of marks are told apart by, without reading the map three times. The
-        last takes in a patch's rim, whose cells have fewer marked about them than its
-        inner cells (about 15 of 25 on a 0.30 m disc) and which the caster must keep off
+        ``wide_count`` or more (a wide cell: a pothole's inner cells): what the
+        guard's kinds of marks are told apart by, without reading the map once for each.
+        The last takes in a patch's rim, whose cells have fewer marked about them than its
+        inner cells (about 14 of 25 on a 0.30 m disc) and which the caster must keep off
         too (tests/mapping/test_local_map.py).
         """
         self._now(stamp, travelled)
@@ -359,7 +361,7 @@ class LocalMap:
             cells,
         )
         neighbours = neighbours[:count]
-        by_wide = _by_wide(cells[:count], neighbours >= max(wide_count, 1))
+        by_wide = _by_wide(cells[:count], neighbours >= wide_count)
         return points[:count], evidence[:count], neighbours, by_wide
 
     def _points(self, pose: Pose2D, reach: float, stamp: float, travelled: float) -> FloatArray:
