@@ -11,6 +11,7 @@ from navigator.config import NavigatorConfig
 from navigator.fusion.vfh import sector_layout
 from navigator.geometry.grid import grid_from_params
 from navigator.manager import ManagerParams, NavigationManager, RunState
+from navigator.perception.odometry import OdometryError
 from navigator.types import (
     EncoderReading,
     EvidenceGrid,
@@ -303,3 +304,22 @@ def test_a_scan_of_the_right_50_deg_only_caps_the_speed() -> None:
     limit = CONFIG.laser_validity.narrow_fov_speed
     assert 0.0 < cycle.command.speed <= limit + 1e-9
     assert "field of view" in cycle.note
+
+
+def test_encoder_stamps_that_go_back_are_left_out_and_nan_is_refused() -> None:
+    # equal counts on both wheels drive straight ahead (+x). A reading older than the last
+    # moves nothing and leaves the encoders' age as it was (0.5 s at 2.5 s after the one
+    # at 2.0 s; the older reading at 1.5 s kept would have made it 1.0 s). NaN is an error,
+    # not a reading that freezes every later one (nothing compares greater than NaN).
+    manager = running()
+    manager.on_encoders(EncoderReading(1.0, 0, 0))
+    manager.on_encoders(EncoderReading(2.0, 100, 100))
+    moved = manager.odometry.pose
+    assert moved.x > 0.0
+    manager.on_encoders(EncoderReading(1.5, 500, 500))
+    assert manager.odometry.pose == moved
+    assert manager.cycle(2.5).encoder_age == pytest.approx(0.5)
+    with pytest.raises(OdometryError, match="finite"):
+        manager.on_encoders(EncoderReading(math.nan, 200, 200))
+    manager.on_encoders(EncoderReading(3.0, 200, 200))
+    assert manager.odometry.pose.x > moved.x

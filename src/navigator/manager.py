@@ -84,7 +84,7 @@ from navigator.mapping.local_map import LocalMap
 from navigator.mapping.shadow import in_shadow, unshadowed_grid
 from navigator.perception import laser_segments
 from navigator.perception.laser_segments import Segment, segment_scan, valid_beams
-from navigator.perception.odometry import CasterAidedOdometry
+from navigator.perception.odometry import CasterAidedOdometry, OdometryError
 from navigator.perception.tracking import TargetEstimate, TargetTracker
 from navigator.planning import PlanResult, clearance, guard, make_planner
 from navigator.planning.alleyway import AlleywayPlanner
@@ -422,15 +422,29 @@ class NavigationManager:
         self._grids = True
 
     def on_encoders(self, reading: EncoderReading, caster: CasterReading | None = None) -> None:
-        """Encoder counts arrived (the motor controller is alive); dead-reckon with them."""
-        if reading.stamp > self._encoder_stamp:
-            before = self.odometry.pose
-            after = self.odometry.update(reading, caster).pose
-            self.travelled += math.hypot(after.x - before.x, after.y - before.y)
-            poses = self._poses
-            poses.append((reading.stamp, after, self.travelled))
-            while poses[0][0] < reading.stamp - self.params.pose_history:
-                poses.popleft()
+        """Encoder counts arrived (the motor controller is alive); dead-reckon with them.
+
+        A reading no newer than the last one is left out: it neither moves the pose nor
+        makes the encoders look fresher or staler. A stamp that is not finite is an
+        :class:`~navigator.perception.odometry.OdometryError`: kept, NaN would have frozen
+        the odometry (no later stamp compares greater) and hidden the encoders' staleness
+        from the cap.
+
+        Raises:
+            OdometryError: the reading's stamp is not finite.
+        """
+        if not math.isfinite(reading.stamp):
+            msg = f"encoder reading stamp must be finite, got {reading.stamp!r}"
+            raise OdometryError(msg)
+        if reading.stamp <= self._encoder_stamp:
+            return
+        before = self.odometry.pose
+        after = self.odometry.update(reading, caster).pose
+        self.travelled += math.hypot(after.x - before.x, after.y - before.y)
+        poses = self._poses
+        poses.append((reading.stamp, after, self.travelled))
+        while poses[0][0] < reading.stamp - self.params.pose_history:
+            poses.popleft()
         self._encoder_stamp = reading.stamp
 
     def pose_at(self, stamp: float) -> tuple[Pose2D, float]:
