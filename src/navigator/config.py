@@ -50,6 +50,23 @@ def _require_finite_positive_fields(params: object, section: str) -> None:
             raise ValueError(msg)
 
 
+def _require_finite_nonnegative_fields(params: object, section: str) -> None:
+    """Raise ``ValueError`` naming ``section.field`` for the first field not finite >= 0."""
+    for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        value = getattr(params, f.name)
+        if not (math.isfinite(value) and value >= 0.0):
+            msg = f"{section}.{f.name} must be finite and >= 0, got {value!r}"
+            raise ValueError(msg)
+
+
+def _require_above_zero(params: object, section: str, names: tuple[str, ...]) -> None:
+    """Raise ``ValueError`` naming ``section.name`` for the first of ``names`` not > 0."""
+    for name in names:
+        if getattr(params, name) <= 0.0:
+            msg = f"{section}.{name} must be > 0, got {getattr(params, name)!r}"
+            raise ValueError(msg)
+
+
 def _require_positive(section: str, **values: float) -> None:
     """Raise ``ConfigError`` naming ``section.key`` for the first value that is not > 0."""
     for key, value in values.items():
@@ -640,16 +657,9 @@ class LeaderParams:
     max_speed: float = 2.0  # [m/s] (turning rates are capped by steering.max_turn_rate)
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                msg = f"leader.{f.name} must be finite and >= 0, got {value!r}"
-                raise ValueError(msg)
+        _require_finite_nonnegative_fields(self, "leader")
         positive = ("jump", "max_width", "measurement_noise", "gate_sigmas", "gate_radius")
-        for name in (*positive, "lost_timeout"):
-            if getattr(self, name) <= 0.0:
-                msg = f"leader.{name} must be > 0, got {getattr(self, name)!r}"
-                raise ValueError(msg)
+        _require_above_zero(self, "leader", (*positive, "lost_timeout"))
         if self.min_width > self.max_width:
             msg = f"leader needs min_width <= max_width, got {self.min_width} > {self.max_width}"
             raise ValueError(msg)
@@ -767,14 +777,8 @@ class LaserValidityParams:
     narrow_fov_speed: float = 1.0  # [m/s] cap for a scan narrower than the sector layout
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                msg = f"laser_validity.{f.name} must be finite and >= 0, got {value!r}"
-                raise ValueError(msg)
-        if self.unknown_distance <= 0.0:
-            msg = f"laser_validity.unknown_distance must be > 0, got {self.unknown_distance!r}"
-            raise ValueError(msg)
+        _require_finite_nonnegative_fields(self, "laser_validity")
+        _require_above_zero(self, "laser_validity", ("unknown_distance",))
         if self.min_valid_fraction > 1.0:
             msg = (
                 f"laser_validity.min_valid_fraction must lie in [0, 1], "
@@ -800,18 +804,11 @@ class ClearanceParams:
     angle_step_deg: float = 0.5
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                msg = f"clearance.{f.name} must be finite and >= 0, got {value!r}"
-                raise ValueError(msg)
+        _require_finite_nonnegative_fields(self, "clearance")
         if not 0.0 < self.heading_error_deg < 90.0:
             msg = f"clearance.heading_error_deg must lie in (0, 90), got {self.heading_error_deg!r}"
             raise ValueError(msg)
-        for name in ("step", "angle_step_deg"):
-            if getattr(self, name) <= 0.0:
-                msg = f"clearance.{name} must be > 0, got {getattr(self, name)!r}"
-                raise ValueError(msg)
+        _require_above_zero(self, "clearance", ("step", "angle_step_deg"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -842,16 +839,11 @@ class CoverageParams:
     give_up_time: float = 15.0  # [s] a target not reached in this long is given up
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                msg = f"coverage.{f.name} must be finite and >= 0, got {value!r}"
-                raise ValueError(msg)
+        _require_finite_nonnegative_fields(self, "coverage")
         positive = ("detector_width", "speed", "transit_speed", "turn_gain", "lookahead")
-        for name in (*positive, "cell_size", "arrive_tolerance", "give_up_time"):
-            if getattr(self, name) <= 0.0:
-                msg = f"coverage.{name} must be > 0, got {getattr(self, name)!r}"
-                raise ValueError(msg)
+        _require_above_zero(
+            self, "coverage", (*positive, "cell_size", "arrive_tolerance", "give_up_time")
+        )
         if self.row_overlap >= 1.0:
             msg = f"coverage.row_overlap must be < 1, got {self.row_overlap!r}"
             raise ValueError(msg)
