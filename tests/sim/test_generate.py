@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from navigator.registry import RegistryError
@@ -173,8 +173,11 @@ def check_invariants(course: Course, params: GeneratorParams) -> None:
     # Obstacles: spaced groups, clear of the start and the goal, each leaving a gap.
     where = stations(course)
     if where:
-        assert where[0] >= params.lead_in - 1e-3
-        assert where[-1] <= length - params.lead_out + 1e-3
+        # less 1 cm, as for the spacing below: the generator places a thing at arc length
+        # >= lead_in, and projecting it back onto the sampled route moves it by a few mm
+        # (autonomous seed 4330: a thing projects 2.2 mm before the lead-in's end)
+        assert where[0] >= params.lead_in - 1e-2
+        assert where[-1] <= length - params.lead_out + 1e-2
     steps = np.diff(where)
     # Things of one group share a cross-section; other groups are >= min_spacing away (less
     # 1 cm: projecting a point onto the sampled route moves it by a few mm at most). Within
@@ -502,6 +505,7 @@ def test_every_registered_kind_has_a_checker() -> None:
 @pytest.mark.parametrize("kind", KINDS)
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
+@example(seed=4330)  # autonomous: a thing 2.2 mm before the lead-in's end, projected
 def test_generated_courses_keep_their_invariants(kind: str, seed: int) -> None:
     course = generate_course(kind, seed)
     CHECKERS[kind](course, GENERATORS.get(kind).default_params)
